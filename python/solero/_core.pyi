@@ -282,3 +282,99 @@ class InformationFilter:
         Raises:
             InputError: wrong shapes, NaN, a noise or innovation covariance not positive definite.
         """
+
+STATE_LAYOUT: list[tuple[str, int, int]]
+
+class FilterParams:
+    """The rover filter's process model, sensor noise and gates (see :mod:`solero.fusion`).
+
+    Keywords: ``rate_tau_s``, ``rate_sigma``, ``acceleration_tau_s``, ``acceleration_sigma``,
+    ``gyro_bias_tau_s``, ``gyro_bias_sigma``, ``accel_bias_tau_s``, ``accel_bias_sigma``,
+    ``gyro_scale_tau_s``, ``gyro_scale_sigma``, ``odometry_scale_tau_s``, ``odometry_scale_sigma``,
+    ``position_noise``, ``velocity_noise``, ``attitude_noise``, ``gravity``, ``gyro_sigma``,
+    ``accel_sigma``, ``inclinometer_sigma``, ``odometry_sigma``, ``odometry_accel_gain``,
+    ``odometry_yaw_sigma``, ``odometry_yaw_gain``, ``lever_arm_x``, ``lever_arm_y``, ``lever_arm_z``
+    (the IMU's position relative to O, body frame, m), ``gate_gyro``, ``gate_accel``, ``gate_inclinometer``,
+    ``gate_odometry``, ``gate_vme``, ``gate_position`` (gates: NIS thresholds or None).
+
+    Raises:
+        InputError: an unknown keyword, or a value out of its domain.
+    """
+
+    def __init__(self, **kwargs: float | None) -> None: ...
+    def to_dict(self) -> dict[str, float | None]:
+        """Every parameter by name."""
+
+class RoverFilter:
+    """The rover's EIF over the paper's 30-value state (see :mod:`solero.fusion`), online.
+
+    Every update predicts to its time first; a time before the filter's is an ``InputError``.
+    Updates return ``innovation``, ``nis`` and ``accepted``.
+    """
+
+    def __init__(self, t0: float, x0: F64, P0: F64, params: FilterParams | None = None) -> None: ...
+    @property
+    def t(self) -> float:
+        """The filter's time, s."""
+    @property
+    def x(self) -> F64:
+        """The mean ``(30,)``."""
+    @property
+    def P(self) -> F64:
+        """The covariance ``(30, 30)``."""
+    @property
+    def Y(self) -> F64:
+        """The information matrix ``(30, 30)``."""
+    @property
+    def y(self) -> F64:
+        """The information vector ``(30,)``."""
+    @property
+    def clone_time(self) -> float | None:
+        """The time of the image whose pose the clone holds (None before the first image)."""
+    def predict_to(self, t: float) -> None:
+        """Predicts to ``t`` (no-op at the filter's time)."""
+    def update_imu(self, t: float, gyro: F64, accel: F64) -> tuple[dict[str, object], dict[str, object]]:
+        """IMU sample: ``gyro`` ``(3,)`` rad/s, ``accel`` ``(3,)`` m/s², body frame, as two updates;
+        returns the gyros' and the accelerometers' reports."""
+    def update_inclinometer(self, t: float, roll: float, pitch: float) -> dict[str, object]:
+        """Inclinometer roll and pitch, rad."""
+    def update_odometry(self, t: float, velocity: F64, yaw_rate: float) -> dict[str, object]:
+        """3D-Odometry over one cycle: body-frame velocity of O ``(3,)`` m/s and yaw rate rad/s."""
+    def mark_image(self, t: float) -> None:
+        """A camera image at ``t``: the next VME motion starts from the pose at ``t``."""
+    def update_vme(self, t0: float, t1: float, translation: F64, rotation: F64, cov: F64) -> dict[str, object]:
+        """VME motion ``body_prev_from_body_curr`` from image ``t0`` to ``t1`` (translation ``(3,)``,
+        rotation vector ``(3,)``, covariance ``(6, 6)``, translation first); gated by ``gate_vme``.
+
+        Raises:
+            InputError: ``t0`` is not the time of the filter's clone (``mark_image(t0)`` first).
+        """
+    def update_position(self, t: float, position: F64, cov: F64) -> dict[str, object]:
+        """A position fix ``(3,)`` (world, m) with covariance ``(3, 3)``."""
+    def update(self, t: float, z: F64, hx: F64, H: F64, R: F64, gate: float | None = None) -> dict[str, object]:
+        """Generic update at the filter's time ``t`` (``predict_to(t)`` first, and evaluate ``hx``
+        ``(m,)`` and ``H`` ``(m, 30)`` at the predicted mean); noise ``R`` ``(m, m)``."""
+
+def fusion_run(
+    filter: RoverFilter,
+    imu_t: F64,
+    imu: F64,
+    incl_t: F64,
+    incl: F64,
+    odo_t: F64,
+    odo: F64,
+    image_t: F64,
+    vme_t0: F64,
+    vme_t1: F64,
+    vme: F64,
+    vme_cov: F64,
+    pos_t: F64,
+    pos: F64,
+    pos_cov: F64,
+) -> dict[str, object]:
+    """Batch fusion from ``filter``'s state over every sensor's arrays (empty where absent), merged
+    by time in Rust; see :func:`solero.fusion.run`.
+
+    Raises:
+        InputError: bad shapes, non-finite values, measurements before the filter's time.
+    """

@@ -46,6 +46,23 @@ from .terrain import Terrain
 __all__ = ["Rates", "Rover", "SimulationError"]
 
 
+def _exp_so3(v: np.ndarray) -> np.ndarray:
+    th = float(np.linalg.norm(v))
+    k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    if th < 1e-9:
+        return np.eye(3) + k
+    return np.eye(3) + math.sin(th) / th * k + (1 - math.cos(th)) / th**2 * (k @ k)
+
+
+def _log_so3(r: np.ndarray) -> np.ndarray:
+    c = min(max((np.trace(r) - 1.0) / 2.0, -1.0), 1.0)
+    th = math.acos(c)
+    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if th < 1e-9:
+        return 0.5 * w
+    return th / (2.0 * math.sin(th)) * w
+
+
 class SimulationError(SoleroError, RuntimeError):
     """The simulation cannot go on: the physics diverged or the controller returned garbage."""
 
@@ -298,6 +315,7 @@ class Rover:
         self._s_pos, self._s_quat = sensor("truth_pos"), sensor("truth_quat")
         self._geom_to_wheel = {int(g): i for i, g in enumerate(self._wheel_geoms)}
         self._vel6 = np.zeros(6)
+        self._imu_site = ident(mujoco.mjtObj.mjOBJ_SITE, "imu")
 
     def reset(self) -> None:
         """Put the rover at its start pose, let it settle for 1 s (brakes on), and clear the log."""
@@ -305,6 +323,7 @@ class Rover:
         mujoco.mj_resetData(m, d)
         self._t0 = 0.0
         self._last_gyro = np.zeros(3)
+        self._imu_prev: tuple[float, np.ndarray, np.ndarray] | None = None
         x, y, yaw = self.start
         c, s = math.cos(yaw), math.sin(yaw)
         wp = self.geometry.wheel_positions
@@ -478,10 +497,33 @@ class Rover:
         return np.clip(torque, -tau, tau), np.clip(steering, -1.0, 1.0)
 
     def _sample_imu(self) -> None:
-        sd = self.data.sensordata
-        g, a = self._imu.apply(sd[self._s_gyro].copy(), sd[self._s_accel].copy())
+        """An integrating IMU (the delta-angle and delta-velocity output of a MEMS IMU): the mean
+        angular rate and specific force over the sample period, from the site's true rotation and
+        velocity at the period's ends, stamped at the period's middle (where a mean belongs: stamped
+        at its end, the gravity it contains would be projected with an attitude half a period late,
+        centimetres per second of velocity when the rover pitches over an edge). Instantaneous
+        samples would alias the contact impacts, and MuJoCo's accelerometer need not integrate to the
+        velocity its implicit integrator produces."""
+        m, d = self.model, self.data
+        t = self._now()
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._imu_site, self._vel6, 0)
+        rot = d.site_xmat[self._imu_site].reshape(3, 3).copy()
+        vel = self._vel6[3:].copy()
+        prev, self._imu_prev = self._imu_prev, (t, rot, vel)
+        if prev is None or t - prev[0] <= 0.0:
+            # the first sample only starts the integration (its period would be irregular)
+            self._last_gyro = d.sensordata[self._s_gyro].copy()
+            return
+        t0, rot0, vel0 = prev
+        period = t - t0
+        step = _log_so3(rot0.T @ rot)
+        g_true = step / period
+        mid = rot0 @ _exp_so3(0.5 * step)
+        a_true = mid.T @ ((vel - vel0) / period - m.opt.gravity)
+        stamp = t - 0.5 * period  # a mean over the period belongs to its middle
+        g, a = self._imu.apply(g_true, a_true)
         self._last_gyro = g
-        self._record("imu", self._now(), gyro=g, accel=a)
+        self._record("imu", stamp, gyro=g, accel=a)
 
     def _sample_inclinometer(self) -> None:
         quat = self.data.sensordata[self._s_quat].copy()
@@ -608,6 +650,8 @@ class Rover:
             "start": list(self.start),
             "navigation": "pure pursuit on the true pose (an oracle standing for the rover's navigation)",
             "imu_errors": {k: v.tolist() for k, v in self._imu.state().items()},
+            # where the IMU sits relative to O, body frame (both sites are on the chassis)
+            "imu_position": (self.model.site("imu").pos - self.model.site("O").pos).tolist(),
             "completed": bool(completed),
             "reason": reason,
         }

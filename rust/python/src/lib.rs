@@ -21,6 +21,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rover::wheel_setpoints, m)?)?;
     m.add_class::<odometry::PyOdometry>()?;
     m.add_class::<fusion::PyInformationFilter>()?;
+    m.add_class::<fusion::PyFilterParams>()?;
+    m.add_class::<fusion::PyRoverFilter>()?;
+    m.add_function(wrap_pyfunction!(fusion::fusion_run, m)?)?;
+    m.add("STATE_LAYOUT", fusion::state_layout())?;
     m.add_function(wrap_pyfunction!(odometry::odometry_run, m)?)?;
     m.add_function(wrap_pyfunction!(odometry::fork_front_wheel, m)?)?;
     m.add_function(wrap_pyfunction!(geometry::quat_to_rotation_matrix, m)?)?;

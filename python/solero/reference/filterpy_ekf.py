@@ -1,0 +1,298 @@
+"""The rover filter's model (see :mod:`solero.fusion`) as a covariance-form EKF on filterpy.
+
+Written independently of the Rust core, in numpy, from the model's equations: the same 30-value
+state, Gauss-Markov processes, sensors, gates and camera clone. It is the reference the Extended
+Information Filter must reproduce (to 1e-6 relative, state and covariance, at every step), and the
+baseline of the speed benchmark.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from .. import _core
+from ..errors import InputError
+
+__all__ = ["ReferenceEKF"]
+
+N = 30
+P_, V_, ATT, W, A, BG, BA, SGZ, SOX, SOZ, CP, CATT = 0, 3, 6, 9, 12, 15, 18, 21, 22, 23, 24, 27
+
+
+def _rx(a: float) -> tuple[np.ndarray, np.ndarray]:
+    s, c = np.sin(a), np.cos(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]]), np.array([[0, 0, 0], [0, -s, -c], [0, c, -s]])
+
+
+def _ry(a: float) -> tuple[np.ndarray, np.ndarray]:
+    s, c = np.sin(a), np.cos(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]), np.array([[-s, 0, c], [0, 0, 0], [-c, 0, -s]])
+
+
+def _rz(a: float) -> tuple[np.ndarray, np.ndarray]:
+    s, c = np.sin(a), np.cos(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]), np.array([[-s, -c, 0], [c, -s, 0], [0, 0, 0]])
+
+
+def rotation(att: np.ndarray) -> np.ndarray:
+    """``world_from_body`` of roll, pitch, yaw (Z-Y-X)."""
+    return _rz(att[2])[0] @ _ry(att[1])[0] @ _rx(att[0])[0]
+
+
+def rotate_back(att: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``R(att)^T u`` and its Jacobian with respect to ``att``."""
+    (x, dx), (y, dy), (z, dz) = _rx(att[0]), _ry(att[1]), _rz(att[2])
+    value = x.T @ y.T @ z.T @ u
+    jac = np.column_stack([dx.T @ y.T @ z.T @ u, x.T @ dy.T @ z.T @ u, x.T @ y.T @ dz.T @ u])
+    return value, jac
+
+
+def rotate(att: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``R(att) u`` and its Jacobian with respect to ``att``."""
+    (x, dx), (y, dy), (z, dz) = _rx(att[0]), _ry(att[1]), _rz(att[2])
+    return z @ y @ x @ u, np.column_stack([z @ y @ dx @ u, z @ dy @ x @ u, dz @ y @ x @ u])
+
+
+def euler_rates(att: np.ndarray) -> np.ndarray:
+    sr, cr, sp, cp = np.sin(att[0]), np.cos(att[0]), np.sin(att[1]), np.cos(att[1])
+    return np.array([[1, sr * sp / cp, cr * sp / cp], [0, cr, -sr], [0, sr / cp, cr / cp]])
+
+
+def euler_rates_jacobian(att: np.ndarray, w: np.ndarray) -> np.ndarray:
+    sr, cr, sp, cp = np.sin(att[0]), np.cos(att[0]), np.sin(att[1]), np.cos(att[1])
+    k = sr * w[1] + cr * w[2]
+    return np.array(
+        [
+            [(cr * w[1] - sr * w[2]) * sp / cp, k / cp**2, 0],
+            [-sr * w[1] - cr * w[2], 0, 0],
+            [(cr * w[1] - sr * w[2]) / cp, k * sp / cp**2, 0],
+        ]
+    )
+
+
+def euler_rates_inverse(att: np.ndarray) -> np.ndarray:
+    sr, cr, sp, cp = np.sin(att[0]), np.cos(att[0]), np.sin(att[1]), np.cos(att[1])
+    return np.array([[1, 0, -sp], [0, cr, sr * cp], [0, -sr, cr * cp]])
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def _log(r: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(r).as_rotvec()
+
+
+def _jr_inv(phi: np.ndarray) -> np.ndarray:
+    th = np.linalg.norm(phi)
+    k = _skew(phi)
+    c = 1 / 12 + th**2 / 720 if th < 1e-4 else 1 / th**2 - (1 + np.cos(th)) / (2 * th * np.sin(th))
+    return np.eye(3) + 0.5 * k + c * k @ k
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+class _EKF(ExtendedKalmanFilter):
+    """filterpy's EKF with the nonlinear state prediction given by the caller."""
+
+    x_pred: np.ndarray
+
+    def predict_x(self, u=0):
+        self.x = self.x_pred.copy()
+
+
+class ReferenceEKF:
+    """The rover filter on filterpy: same constructor arguments and update methods as
+    :class:`solero.fusion.RoverFilter` (parameters from a :class:`solero.fusion.FilterParams`)."""
+
+    def __init__(self, t0: float, x0: np.ndarray, P0: np.ndarray, params: _core.FilterParams | None = None) -> None:
+        self.p = (params or _core.FilterParams()).to_dict()
+        self.lever = np.array([self.p["lever_arm_x"], self.p["lever_arm_y"], self.p["lever_arm_z"]])
+        self.ekf = _EKF(dim_x=N, dim_z=3)
+        self.ekf.x = np.array(x0, dtype=float).reshape(N, 1)
+        self.ekf.P = np.array(P0, dtype=float)
+        self.t = float(t0)
+        self.clone_pending = False
+        self.clone_t: float | None = None
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.ekf.x.ravel().copy()
+
+    @property
+    def P(self) -> np.ndarray:
+        return self.ekf.P.copy()
+
+    def _gm(self, name: str, dt: float) -> tuple[float, float]:
+        phi = np.exp(-dt / self.p[f"{name}_tau_s"])
+        return phi, self.p[f"{name}_sigma"] ** 2 * (1 - phi**2)
+
+    def predict_to(self, t: float) -> None:
+        if t < self.t - 1e-9:
+            raise InputError(f"t: {t} is before the filter's time {self.t}")
+        if t - self.t <= 1e-9:  # one instant (the Rust core's SAME_INSTANT_S)
+            return
+        dt = t - self.t
+        x = self.x
+        p = self.p
+        att, w = x[ATT : ATT + 3], x[W : W + 3]
+        e = euler_rates(att)
+        xn = x.copy()
+        F = np.eye(N)
+        Q = np.zeros((N, N))
+        for i in range(3):
+            xn[P_ + i] = x[P_ + i] + x[V_ + i] * dt + 0.5 * x[A + i] * dt * dt
+            xn[V_ + i] = x[V_ + i] + x[A + i] * dt
+            F[P_ + i, V_ + i] = dt
+            F[P_ + i, A + i] = 0.5 * dt * dt
+            F[V_ + i, A + i] = dt
+            Q[P_ + i, P_ + i] = p["position_noise"] * dt
+            Q[V_ + i, V_ + i] = p["velocity_noise"] * dt
+            Q[ATT + i, ATT + i] = p["attitude_noise"] * dt
+        xn[ATT : ATT + 3] = att + e @ w * dt
+        xn[ATT + 2] = _wrap(xn[ATT + 2])
+        F[ATT : ATT + 3, ATT : ATT + 3] = np.eye(3) + euler_rates_jacobian(att, w) * dt
+        F[ATT : ATT + 3, W : W + 3] = e * dt
+        for start, n, name in (
+            (W, 3, "rate"),
+            (A, 3, "acceleration"),
+            (BG, 3, "gyro_bias"),
+            (BA, 3, "accel_bias"),
+            (SGZ, 1, "gyro_scale"),
+            (SOX, 2, "odometry_scale"),
+        ):
+            phi, q = self._gm(name, dt)
+            for i in range(start, start + n):
+                xn[i] = phi * x[i]
+                F[i, i] = phi
+                Q[i, i] = q
+        if self.clone_pending:
+            xn[CP : CP + 3] = x[P_ : P_ + 3]
+            xn[CATT : CATT + 3] = x[ATT : ATT + 3]
+            F[CP : CP + 6, :] = 0.0
+            F[CP : CP + 3, P_ : P_ + 3] = np.eye(3)
+            F[CATT : CATT + 3, ATT : ATT + 3] = np.eye(3)
+            Q[CP : CP + 6, CP : CP + 6] = np.eye(6) * 1e-12  # the core's CLONE_JITTER, squared
+            self.clone_t = self.t
+            self.clone_pending = False
+        self.ekf.F = F
+        self.ekf.Q = Q
+        self.ekf.x_pred = xn.reshape(N, 1)
+        self.ekf.predict()
+        self.t = t
+
+    def _update(self, t, z, h, H, R, gate, residual=np.subtract) -> dict:
+        self.predict_to(t)
+        z = np.asarray(z, dtype=float)
+        nu = residual(z, h)
+        S = H @ self.ekf.P @ H.T + R
+        nis = float(nu @ np.linalg.solve(S, nu))
+        if gate is not None and nis > gate:
+            return {"innovation": nu, "nis": nis, "accepted": False}
+        self.ekf.update(
+            z.reshape(-1, 1),
+            lambda _x: H,
+            lambda _x: h.reshape(-1, 1),
+            R=R,
+            residual=lambda a, b: residual(a.ravel(), b.ravel()).reshape(-1, 1),
+        )
+        return {"innovation": nu, "nis": nis, "accepted": True}
+
+    def update_imu(self, t: float, gyro, accel) -> tuple[dict, dict]:
+        self.predict_to(t)
+        x, p = self.x, self.p
+        w = x[W : W + 3]
+        h = w + x[BG : BG + 3] + np.array([0, 0, x[SGZ] * w[2]])
+        H = np.zeros((3, N))
+        H[:, W : W + 3] = np.eye(3)
+        H[:, BG : BG + 3] = np.eye(3)
+        H[2, W + 2] += x[SGZ]
+        H[2, SGZ] = w[2]
+        rg = self._update(t, gyro, h, H, np.eye(3) * p["gyro_sigma"] ** 2, p["gate_gyro"])
+        x = self.x
+        att = x[ATT : ATT + 3]
+        f, jatt = rotate_back(att, x[A : A + 3] + np.array([0, 0, p["gravity"]]))
+        H = np.zeros((3, N))
+        H[:, ATT : ATT + 3] = jatt
+        H[:, A : A + 3] = rotation(att).T
+        H[:, BA : BA + 3] = np.eye(3)
+        ra = self._update(t, accel, f + x[BA : BA + 3], H, np.eye(3) * p["accel_sigma"] ** 2, p["gate_accel"])
+        return rg, ra
+
+    def update_inclinometer(self, t: float, roll: float, pitch: float) -> dict:
+        self.predict_to(t)
+        x = self.x
+        H = np.zeros((2, N))
+        H[0, ATT] = H[1, ATT + 1] = 1.0
+        R = np.eye(2) * self.p["inclinometer_sigma"] ** 2
+        return self._update(
+            t, [roll, pitch], x[ATT : ATT + 2], H, R, self.p["gate_inclinometer"], lambda a, b: _wrap(a - b)
+        )
+
+    def update_odometry(self, t: float, velocity, yaw_rate: float) -> dict:
+        self.predict_to(t)
+        x, p = self.x, self.p
+        att, w = x[ATT : ATT + 3], x[W : W + 3]
+        vi, jatt = rotate_back(att, x[V_ : V_ + 3])
+        vb = vi - np.cross(w, self.lever)
+        scale = np.array([1 + x[SOX], 1.0, 1 + x[SOZ]])
+        e = euler_rates(att)
+        h = np.concatenate([scale * vb, [(e @ w)[2]]])
+        H = np.zeros((4, N))
+        H[:3, V_ : V_ + 3] = scale[:, None] * rotation(att).T
+        H[:3, ATT : ATT + 3] = scale[:, None] * jatt
+        H[:3, W : W + 3] = scale[:, None] * _skew(self.lever)
+        H[0, SOX] = vb[0]
+        H[2, SOZ] = vb[2]
+        H[3, ATT : ATT + 3] = euler_rates_jacobian(att, w)[2]
+        H[3, W : W + 3] += e[2]
+        var_v = p["odometry_sigma"] ** 2 + p["odometry_accel_gain"] * np.linalg.norm(x[A : A + 3])
+        var_y = p["odometry_yaw_sigma"] ** 2 + p["odometry_yaw_gain"] * np.linalg.norm(w)
+        R = np.diag([var_v, var_v, var_v, var_y])
+        return self._update(t, [*velocity, yaw_rate], h, H, R, p["gate_odometry"])
+
+    def mark_image(self, t: float) -> None:
+        self.predict_to(t)
+        self.clone_pending = True
+
+    def update_vme(self, t0: float, t1: float, translation, rotation_vector, cov) -> dict:
+        clone_t = self.t if self.clone_pending else self.clone_t
+        if clone_t is None or abs(clone_t - t0) > 1e-9 * max(abs(clone_t), 1.0):
+            raise InputError(f"t0: the VME motion starts at {t0} but the clone is of {clone_t}")
+        self.predict_to(t1)
+        x = self.x
+        att, catt = x[ATT : ATT + 3], x[CATT : CATT + 3]
+        tr, jc = rotate_back(catt, x[P_ : P_ + 3] - x[CP : CP + 3])
+        rct = rotation(catt).T
+        rrel = rct @ rotation(att)
+        tr = tr - rrel @ self.lever + self.lever
+        r = _log(rrel)
+        jr = _jr_inv(r)
+        rl, jrl = rotate(att, self.lever)
+        _, jcl = rotate_back(catt, rl)
+        H = np.zeros((6, N))
+        H[:3, P_ : P_ + 3] = rct
+        H[:3, CP : CP + 3] = -rct
+        H[:3, CATT : CATT + 3] = jc - jcl
+        H[:3, ATT : ATT + 3] = -(rct @ jrl)
+        H[3:, ATT : ATT + 3] = jr @ euler_rates_inverse(att)
+        H[3:, CATT : CATT + 3] = -(jr @ rrel.T @ euler_rates_inverse(catt))
+        rep = self._update(
+            t1, [*translation, *rotation_vector], np.concatenate([tr, r]), H, np.asarray(cov), self.p["gate_vme"]
+        )
+        self.clone_pending = True
+        return rep
+
+    def update_position(self, t: float, position, cov) -> dict:
+        self.predict_to(t)
+        x = self.x
+        rl, jrl = rotate(x[ATT : ATT + 3], self.lever)
+        H = np.zeros((3, N))
+        H[:, P_ : P_ + 3] = np.eye(3)
+        H[:, ATT : ATT + 3] = -jrl
+        return self._update(t, position, x[P_ : P_ + 3] - rl, H, np.asarray(cov), self.p["gate_position"])

@@ -1,0 +1,585 @@
+//! The rover's filter: the EIF over the paper's state ([`super::model`]) with time, sensors and the
+//! camera clone handled, online ([`RoverFilter`]) and over a whole log ([`run`]).
+//!
+//! Time policy: every measurement carries its time; the filter predicts to it first. A time before
+//! the filter's current time is an error ([`FusionError::OutOfOrder`]), never a silent reordering; a
+//! time within [`SAME_INSTANT_S`] after the current one is the same instant and needs no prediction
+//! (several sensors at one instant, whose clocks differ by rounding). The batch
+//! [`run`] sorts its events by time (stable, in the order of [`EventKind`] at equal times).
+
+use super::model::{self, idx, ModelParams};
+use super::{FusionError, InformationFilter, MeasurementModel, UpdateReport};
+use nalgebra::{DMatrix, DVector};
+
+/// Times closer than this (s) are one instant.
+pub const SAME_INSTANT_S: f64 = 1e-9;
+
+/// The sensors the filter knows (the generic update aside).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Sensor {
+    Gyro,
+    Accel,
+    Inclinometer,
+    Odometry,
+    Vme,
+    Position,
+}
+
+impl Sensor {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Sensor::Gyro => "gyro",
+            Sensor::Accel => "accel",
+            Sensor::Inclinometer => "inclinometer",
+            Sensor::Odometry => "odometry",
+            Sensor::Vme => "vme",
+            Sensor::Position => "position",
+        }
+    }
+}
+
+/// Per-sensor Mahalanobis gates (NIS thresholds; `None`: accept everything).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gates {
+    pub gyro: Option<f64>,
+    pub accel: Option<f64>,
+    pub inclinometer: Option<f64>,
+    pub odometry: Option<f64>,
+    pub vme: Option<f64>,
+    pub position: Option<f64>,
+}
+
+impl Default for Gates {
+    /// VME at the 99.9% point of chi-square with 6 degrees of freedom; none elsewhere (gating the
+    /// accelerometers drops the real decelerations of a wheel hitting an edge, and the velocity then
+    /// overshoots).
+    fn default() -> Self {
+        Gates {
+            gyro: None,
+            accel: None,
+            inclinometer: None,
+            odometry: None,
+            vme: Some(22.458),
+            position: None,
+        }
+    }
+}
+
+/// One update, as the diagnostics table records it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostic {
+    pub t: f64,
+    pub sensor: Sensor,
+    pub report: UpdateReport,
+}
+
+/// The online filter.
+#[derive(Debug, Clone)]
+pub struct RoverFilter {
+    filter: InformationFilter,
+    params: ModelParams,
+    gates: Gates,
+    t: f64,
+    clone_pending: bool,
+    clone_time: Option<f64>,
+}
+
+fn check_finite(what: &str, v: &[f64]) -> Result<(), FusionError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(FusionError::NonFinite { what: what.into() })
+    }
+}
+
+impl RoverFilter {
+    /// A filter at time `t0` with mean `x0` (30) and covariance `p0` (30x30).
+    pub fn new(
+        t0: f64,
+        x0: DVector<f64>,
+        p0: &DMatrix<f64>,
+        params: ModelParams,
+        gates: Gates,
+    ) -> Result<Self, FusionError> {
+        params
+            .validate()
+            .map_err(|what| FusionError::Parameter { what })?;
+        check_finite("t0", &[t0])?;
+        if x0.len() != idx::N {
+            return Err(FusionError::Dimension {
+                what: "x0".into(),
+                expected: idx::N,
+                got: x0.len(),
+            });
+        }
+        Ok(RoverFilter {
+            filter: InformationFilter::new(x0, p0)?,
+            params,
+            gates,
+            t: t0,
+            clone_pending: false,
+            clone_time: None,
+        })
+    }
+
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    pub fn x(&self) -> &DVector<f64> {
+        self.filter.x()
+    }
+    pub fn filter(&self) -> &InformationFilter {
+        &self.filter
+    }
+    pub fn params(&self) -> &ModelParams {
+        &self.params
+    }
+    /// The time of the pose held in the clone, once a camera image has been marked.
+    pub fn clone_time(&self) -> Option<f64> {
+        if self.clone_pending {
+            Some(self.t)
+        } else {
+            self.clone_time
+        }
+    }
+
+    /// Predicts to time `t` (no-op at the current time).
+    pub fn predict_to(&mut self, t: f64) -> Result<(), FusionError> {
+        check_finite("t", &[t])?;
+        if t < self.t - SAME_INSTANT_S {
+            return Err(FusionError::OutOfOrder { t, current: self.t });
+        }
+        if t - self.t <= SAME_INSTANT_S {
+            return Ok(());
+        }
+        let dt = t - self.t;
+        let (xn, f, q) = model::predict(&self.params, self.filter.x(), dt, self.clone_pending);
+        self.filter.predict(xn, &f, &q)?;
+        if self.clone_pending {
+            self.clone_time = Some(self.t);
+            self.clone_pending = false;
+        }
+        self.t = t;
+        Ok(())
+    }
+
+    fn apply(
+        &mut self,
+        t: f64,
+        m: &dyn MeasurementModel,
+        z: &[f64],
+        gate: Option<f64>,
+    ) -> Result<UpdateReport, FusionError> {
+        check_finite("measurement", z)?;
+        self.predict_to(t)?;
+        self.filter.update(m, &DVector::from_row_slice(z), gate)
+    }
+
+    /// IMU sample: gyro (rad/s) then accelerometer (m/s²), body frame, as two updates (each with
+    /// its gate). Returns both reports.
+    pub fn update_imu(
+        &mut self,
+        t: f64,
+        gyro: [f64; 3],
+        accel: [f64; 3],
+    ) -> Result<(UpdateReport, UpdateReport), FusionError> {
+        check_finite("accel", &accel)?;
+        let params = self.params.clone();
+        let g = self.apply(t, &model::Gyro(&params), &gyro, self.gates.gyro)?;
+        let a = self.apply(t, &model::Accel(&params), &accel, self.gates.accel)?;
+        Ok((g, a))
+    }
+
+    /// Inclinometer: roll and pitch, rad.
+    pub fn update_inclinometer(
+        &mut self,
+        t: f64,
+        roll: f64,
+        pitch: f64,
+    ) -> Result<UpdateReport, FusionError> {
+        let params = self.params.clone();
+        self.apply(
+            t,
+            &model::Inclinometer(&params),
+            &[roll, pitch],
+            self.gates.inclinometer,
+        )
+    }
+
+    /// 3D-Odometry over one cycle: body-frame velocity of O (m/s) and yaw rate (rad/s).
+    pub fn update_odometry(
+        &mut self,
+        t: f64,
+        velocity: [f64; 3],
+        yaw_rate: f64,
+    ) -> Result<UpdateReport, FusionError> {
+        let params = self.params.clone();
+        let z = [velocity[0], velocity[1], velocity[2], yaw_rate];
+        self.apply(t, &model::Odometry(&params), &z, self.gates.odometry)
+    }
+
+    /// Marks a camera image at time `t`: the pose at `t` becomes the clone the next VME motion
+    /// refers to (after all updates at `t`).
+    pub fn mark_image(&mut self, t: f64) -> Result<(), FusionError> {
+        self.predict_to(t)?;
+        self.clone_pending = true;
+        Ok(())
+    }
+
+    /// VME's motion `body_prev_from_body_curr` from image time `t0` to `t1` (translation, rotation
+    /// vector) with its 6x6 covariance. `t0` must be the time of the marked clone; the image at `t1`
+    /// is marked for the next motion whether or not the gate accepts this one.
+    pub fn update_vme(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        translation: [f64; 3],
+        rotation: [f64; 3],
+        cov: &DMatrix<f64>,
+    ) -> Result<UpdateReport, FusionError> {
+        match self.clone_time() {
+            Some(tc) if (tc - t0).abs() <= 1e-9 * tc.abs().max(1.0) => {}
+            other => {
+                return Err(FusionError::NoClone {
+                    t0,
+                    clone: other.unwrap_or(f64::NAN),
+                })
+            }
+        }
+        if cov.nrows() != 6 || cov.ncols() != 6 {
+            return Err(FusionError::Dimension {
+                what: "VME covariance".into(),
+                expected: 6,
+                got: cov.nrows(),
+            });
+        }
+        let z = [
+            translation[0],
+            translation[1],
+            translation[2],
+            rotation[0],
+            rotation[1],
+            rotation[2],
+        ];
+        let m = model::Vme {
+            cov: cov.clone(),
+            lever_arm: self.params.lever_arm,
+        };
+        let report = self.apply(t1, &m, &z, self.gates.vme)?;
+        self.clone_pending = true;
+        Ok(report)
+    }
+
+    /// A position fix (world frame, m) with its 3x3 covariance.
+    pub fn update_position(
+        &mut self,
+        t: f64,
+        position: [f64; 3],
+        cov: &DMatrix<f64>,
+    ) -> Result<UpdateReport, FusionError> {
+        if cov.nrows() != 3 || cov.ncols() != 3 {
+            return Err(FusionError::Dimension {
+                what: "position covariance".into(),
+                expected: 3,
+                got: cov.nrows(),
+            });
+        }
+        let m = model::Position {
+            cov: cov.clone(),
+            lever_arm: self.params.lever_arm,
+        };
+        self.apply(t, &m, &position, self.gates.position)
+    }
+
+    /// Any other sensor: `z`, `h(x)` evaluated at the current mean (after predicting to `t`; call
+    /// [`RoverFilter::predict_to`] first to evaluate it there), its Jacobian and noise.
+    pub fn update_generic(
+        &mut self,
+        t: f64,
+        m: &dyn MeasurementModel,
+        z: &DVector<f64>,
+        gate: Option<f64>,
+    ) -> Result<UpdateReport, FusionError> {
+        self.predict_to(t)?;
+        self.filter.update(m, z, gate)
+    }
+}
+
+/// One event of a batch run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    Imu {
+        t: f64,
+        gyro: [f64; 3],
+        accel: [f64; 3],
+    },
+    Inclinometer {
+        t: f64,
+        roll: f64,
+        pitch: f64,
+    },
+    Odometry {
+        t: f64,
+        velocity: [f64; 3],
+        yaw_rate: f64,
+    },
+    /// A camera image without a usable motion (the first one, or after VME failed).
+    Image {
+        t: f64,
+    },
+    Vme {
+        t0: f64,
+        t1: f64,
+        translation: [f64; 3],
+        rotation: [f64; 3],
+        cov: Box<DMatrix<f64>>,
+    },
+    Position {
+        t: f64,
+        position: [f64; 3],
+        cov: Box<DMatrix<f64>>,
+    },
+}
+
+/// The order of sensors at equal times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum EventKind {
+    Imu,
+    Inclinometer,
+    Odometry,
+    Position,
+    Vme,
+    Image,
+}
+
+impl Event {
+    pub fn time(&self) -> f64 {
+        match self {
+            Event::Imu { t, .. }
+            | Event::Inclinometer { t, .. }
+            | Event::Odometry { t, .. }
+            | Event::Image { t }
+            | Event::Position { t, .. } => *t,
+            Event::Vme { t1, .. } => *t1,
+        }
+    }
+    pub fn kind(&self) -> EventKind {
+        match self {
+            Event::Imu { .. } => EventKind::Imu,
+            Event::Inclinometer { .. } => EventKind::Inclinometer,
+            Event::Odometry { .. } => EventKind::Odometry,
+            Event::Image { .. } => EventKind::Image,
+            Event::Vme { .. } => EventKind::Vme,
+            Event::Position { .. } => EventKind::Position,
+        }
+    }
+}
+
+/// What a batch run returns: the mean and the covariance's diagonal and pose block after the last
+/// event of every distinct time, and one diagnostic per update.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    pub t: Vec<f64>,
+    pub x: Vec<DVector<f64>>,
+    /// Variances of the whole state, per output time.
+    pub var: Vec<DVector<f64>>,
+    /// The 6x6 covariance of (position, attitude), per output time.
+    pub pose_cov: Vec<DMatrix<f64>>,
+    pub diagnostics: Vec<Diagnostic>,
+    /// VME motions refused because their `t0` was not the clone's time (e.g. an image dropped).
+    pub vme_unmatched: usize,
+}
+
+/// Runs the filter over `events` (sorted here by time, stable), from `filter`'s state.
+pub fn run(mut filter: RoverFilter, mut events: Vec<Event>) -> Result<RunOutput, FusionError> {
+    events.sort_by(|a, b| a.time().total_cmp(&b.time()).then(a.kind().cmp(&b.kind())));
+    let mut out = RunOutput {
+        t: Vec::new(),
+        x: Vec::new(),
+        var: Vec::new(),
+        pose_cov: Vec::new(),
+        diagnostics: Vec::new(),
+        vme_unmatched: 0,
+    };
+    let mut pose_index = [0usize; 6];
+    for i in 0..3 {
+        pose_index[i] = idx::P + i;
+        pose_index[3 + i] = idx::ATT + i;
+    }
+    for (k, e) in events.iter().enumerate() {
+        let t = e.time();
+        if t < filter.time() - SAME_INSTANT_S {
+            return Err(FusionError::OutOfOrder {
+                t,
+                current: filter.time(),
+            });
+        }
+        let result = match e {
+            Event::Imu { t, gyro, accel } => {
+                let (g, a) = filter.update_imu(*t, *gyro, *accel)?;
+                out.diagnostics.push(Diagnostic {
+                    t: *t,
+                    sensor: Sensor::Gyro,
+                    report: g,
+                });
+                Some((Sensor::Accel, a))
+            }
+            Event::Inclinometer { t, roll, pitch } => Some((
+                Sensor::Inclinometer,
+                filter.update_inclinometer(*t, *roll, *pitch)?,
+            )),
+            Event::Odometry {
+                t,
+                velocity,
+                yaw_rate,
+            } => Some((
+                Sensor::Odometry,
+                filter.update_odometry(*t, *velocity, *yaw_rate)?,
+            )),
+            Event::Image { t } => {
+                filter.mark_image(*t)?;
+                None
+            }
+            Event::Vme {
+                t0,
+                t1,
+                translation,
+                rotation,
+                cov,
+            } => match filter.update_vme(*t0, *t1, *translation, *rotation, cov) {
+                Ok(r) => Some((Sensor::Vme, r)),
+                Err(FusionError::NoClone { .. }) => {
+                    out.vme_unmatched += 1;
+                    filter.mark_image(*t1)?;
+                    None
+                }
+                Err(err) => return Err(err),
+            },
+            Event::Position { t, position, cov } => Some((
+                Sensor::Position,
+                filter.update_position(*t, *position, cov)?,
+            )),
+        };
+        if let Some((sensor, report)) = result {
+            out.diagnostics.push(Diagnostic { t, sensor, report });
+        }
+        let last_at_t = events.get(k + 1).is_none_or(|n| n.time() != t);
+        if last_at_t {
+            let p = filter.filter().covariance()?;
+            out.t.push(t);
+            out.x.push(filter.x().clone());
+            out.var.push(p.diagonal());
+            out.pose_cov.push(DMatrix::from_fn(6, 6, |r, c| {
+                p[(pose_index[r], pose_index[c])]
+            }));
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn start() -> RoverFilter {
+        let mut p0 = DMatrix::identity(idx::N, idx::N) * 1e-2;
+        for i in idx::BG..idx::BG + 3 {
+            p0[(i, i)] = 1e-4;
+        }
+        RoverFilter::new(
+            0.0,
+            DVector::zeros(idx::N),
+            &p0,
+            ModelParams::default(),
+            Gates::default(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn out_of_order_measurements_are_errors() {
+        let mut f = start();
+        f.update_imu(0.1, [0.0; 3], [0.0, 0.0, 9.81]).unwrap();
+        let err = f.update_inclinometer(0.05, 0.0, 0.0).unwrap_err();
+        assert!(matches!(err, FusionError::OutOfOrder { .. }));
+        // equal times are fine
+        f.update_inclinometer(0.1, 0.0, 0.0).unwrap();
+    }
+
+    #[test]
+    fn a_still_rover_estimates_its_gyro_bias() {
+        let mut f = start();
+        let bias = [0.004, -0.003, 0.002];
+        for k in 1..=6000 {
+            let t = k as f64 * 0.01;
+            f.update_imu(t, bias, [0.0, 0.0, 9.81]).unwrap();
+            if k % 5 == 0 {
+                f.update_inclinometer(t, 0.0, 0.0).unwrap();
+                f.update_odometry(t, [0.0; 3], 0.0).unwrap();
+            }
+        }
+        for (i, b) in bias.iter().enumerate() {
+            let est = f.x()[idx::BG + i];
+            assert!((est - b).abs() < 3e-4, "bias {i}: {est} vs {b}");
+        }
+    }
+
+    #[test]
+    fn vme_needs_the_clone_of_its_first_image() {
+        let mut f = start();
+        let cov = DMatrix::identity(6, 6) * 1e-6;
+        let err = f
+            .update_vme(0.0, 0.5, [0.0; 3], [0.0; 3], &cov)
+            .unwrap_err();
+        assert!(matches!(err, FusionError::NoClone { .. }));
+        f.mark_image(0.2).unwrap();
+        f.update_imu(0.3, [0.0; 3], [0.0, 0.0, 9.81]).unwrap();
+        assert_eq!(f.clone_time(), Some(0.2));
+        f.update_vme(0.2, 0.7, [0.0; 3], [0.0; 3], &cov).unwrap();
+        f.update_imu(0.8, [0.0; 3], [0.0, 0.0, 9.81]).unwrap();
+        assert_eq!(f.clone_time(), Some(0.7));
+    }
+
+    #[test]
+    fn a_vme_motion_moves_the_estimate_and_an_outlier_is_gated() {
+        let mut f = start();
+        f.mark_image(0.0).unwrap();
+        let cov = DMatrix::identity(6, 6) * 1e-6;
+        let r = f
+            .update_vme(0.0, 0.5, [0.05, 0.0, 0.0], [0.0; 3], &cov)
+            .unwrap();
+        assert!(r.accepted);
+        assert!((f.x()[idx::P] - 0.05).abs() < 5e-3, "{}", f.x()[idx::P]);
+        let r = f
+            .update_vme(0.5, 1.0, [5.0, 0.0, 0.0], [0.0; 3], &cov)
+            .unwrap();
+        assert!(!r.accepted && r.nis > 22.458);
+    }
+
+    #[test]
+    fn the_information_matrix_stays_positive_definite_over_a_long_run() {
+        let mut f = start();
+        let cov = DMatrix::identity(6, 6) * 1e-6;
+        f.mark_image(0.0).unwrap();
+        let mut t_img = 0.0;
+        for k in 1..=20_000 {
+            let t = k as f64 * 0.01;
+            let s = (t * 0.7).sin();
+            f.update_imu(t, [0.01 * s, 0.0, 0.05 * s], [0.1 * s, 0.0, 9.81])
+                .unwrap();
+            if k % 2 == 0 {
+                f.update_inclinometer(t, 0.0, 0.0).unwrap();
+                f.update_odometry(t, [0.1, 0.0, 0.0], 0.0).unwrap();
+            }
+            if k % 50 == 0 {
+                f.update_vme(t_img, t, [0.05, 0.0, 0.0], [0.0; 3], &cov)
+                    .unwrap();
+                t_img = t;
+            }
+        }
+        let y = f.filter().information();
+        assert!((y - y.transpose()).abs().max() == 0.0);
+        assert!(nalgebra::Cholesky::new(y.clone()).is_some());
+        assert!(f.x().iter().all(|v| v.is_finite()));
+    }
+}

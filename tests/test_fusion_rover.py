@@ -1,0 +1,283 @@
+"""The rover filter (the paper's state and sensors) against filterpy, on a simulator log, on the
+model's own Monte Carlo, and on the EuRoC IMU with position fixes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from solero import InputError, _core
+from solero import fusion as F
+from solero.reference.filterpy_ekf import ReferenceEKF
+
+pytest.importorskip("filterpy.kalman", reason="filterpy is a dependency of solero")
+
+
+@pytest.fixture(scope="module")
+def step_log():
+    """6 s over a 5 cm step: the IMU, inclinometer and odometry of a sharp edge."""
+    from solero.sim import Rover, Terrain
+
+    return Rover(Terrain.steps([0.05], [0.35], lengths=0.5), seed=2).drive([(0.8, 0.0)], speed=0.1, timeout=6)
+
+
+def _events(log, with_vme=True):
+    """The log's measurements in time order, as (t, kind, args); VME and fixes made from the truth
+    with noise (their model is what is checked here, not VME itself)."""
+    rng = np.random.default_rng(5)
+    ev = []
+    imu = log.imu
+    for t, g, a in zip(imu.t, imu.gyro, imu.accel, strict=True):
+        ev.append((t, 0, "imu", (g, a)))
+    incl = log.inclinometer
+    for t, r, p in zip(incl.t, incl.roll, incl.pitch, strict=True):
+        ev.append((t, 1, "inclinometer", (float(r), float(p))))
+    from solero import odometry
+
+    t_odo, odo = F.odometry_measurements(odometry.run(log, "3d"), 5)
+    for t, m in zip(t_odo, odo, strict=True):
+        ev.append((t, 2, "odometry", (m[:3], float(m[3]))))
+    truth = log.truth
+    if with_vme:
+        times = np.arange(truth.t[0] + 0.5, truth.t[-1], 0.5)
+        poses = truth.interpolate(times)
+        mats = poses.matrices()
+        cov = np.diag([1e-6] * 3 + [1e-6] * 3)
+        ev.append((times[0], 5, "image", ()))
+        for k in range(1, len(times)):
+            rel = np.linalg.inv(mats[k - 1]) @ mats[k]
+            from scipy.spatial.transform import Rotation
+
+            rv = Rotation.from_matrix(rel[:3, :3]).as_rotvec()
+            z = np.concatenate([rel[:3, 3], rv]) + rng.normal(0, 1e-3, 6)
+            ev.append((times[k], 4, "vme", (times[k - 1], z[:3], z[3:], cov)))
+    for t in np.arange(truth.t[0] + 1.0, truth.t[-1], 1.0):
+        p = truth.interpolate([t]).positions[0] + rng.normal(0, 0.01, 3)
+        ev.append((t, 3, "position", (p, np.eye(3) * 1e-4)))
+    ev.sort(key=lambda e: (e[0], e[1]))
+    return ev
+
+
+def _apply(f, e):
+    t, _, kind, args = e
+    if kind == "imu":
+        return f.update_imu(t, *args)
+    if kind == "inclinometer":
+        return f.update_inclinometer(t, *args)
+    if kind == "odometry":
+        return f.update_odometry(t, *args)
+    if kind == "position":
+        return f.update_position(t, *args)
+    if kind == "image":
+        return f.mark_image(t)
+    t0, tr, rv, cov = args
+    return f.update_vme(t0, t, tr, rv, cov)
+
+
+def test_the_eif_matches_the_filterpy_ekf_at_every_step(step_log):
+    params = F.params_for(step_log, gate_vme=None)
+    x0, P0 = F.initial_state(step_log.meta["initial_pose"], params=params)
+    t0 = min(step_log.imu.t[0], step_log.inclinometer.t[0]) - 0.01
+    eif = F.RoverFilter(t0, x0, P0, params)
+    ekf = ReferenceEKF(t0, x0, P0, params)
+    events = _events(step_log)
+    worst_x = worst_p = 0.0
+    for e in events:
+        _apply(eif, e)
+        _apply(ekf, e)
+        x, P = ekf.x, ekf.P
+        sd = np.sqrt(np.diag(P))
+        worst_x = max(worst_x, float(np.max(np.abs(eif.x - x) / np.maximum(np.abs(x), sd))))
+        worst_p = max(worst_p, float(np.max(np.abs(eif.P - P) / np.outer(sd, sd))))
+    kinds = {e[2] for e in events}
+    print(
+        f"\nEIF vs filterpy EKF over {len(events)} events ({sorted(kinds)}): state {worst_x:.1e}, "
+        f"covariance {worst_p:.1e} (max relative: state to max(|x|, sigma), covariance to sigma_i sigma_j)"
+    )
+    assert kinds == {"imu", "inclinometer", "odometry", "position", "image", "vme"}
+    assert worst_x < 1e-6 and worst_p < 1e-6
+
+
+def test_the_batch_run_equals_the_online_filter(step_log):
+    """solero.fusion.run (one call into Rust) gives what the online object gives, event by event."""
+    params = F.params_for(step_log)
+    t0 = float(step_log.encoders.t[0]) - 0.01
+    res = F.run(step_log, params=params, t0=t0)
+    x0, P0 = F.initial_state(step_log.meta["initial_pose"], params=params)
+    f = F.RoverFilter(t0, x0, P0, params)
+    events = [e for e in _events(step_log, with_vme=False) if e[2] != "position"]
+    last = {}
+    for e in events:
+        _apply(f, e)
+        last[e[0]] = f.x
+    common = [k for k, t in enumerate(res.trajectory.t) if t in last]
+    assert len(common) > 0.9 * len(res.trajectory)
+    diff = max(float(np.max(np.abs(res.states[k] - last[res.trajectory.t[k]]))) for k in common)
+    assert diff < 1e-9, diff
+    accel = res.sensor("accel")
+    assert len(accel["t"]) == len(step_log.imu.t) and accel["dim"][0] == 3
+
+
+def _simulate_model(params, seed, duration=30.0):
+    """Truth and measurements drawn from the filter's own model (Gauss-Markov processes and white
+    sensor noise), for a consistency check of the implementation."""
+    rng = np.random.default_rng(seed)
+    p = params.to_dict()
+    x0, P0 = F.initial_state(params=params)
+    ref = ReferenceEKF(0.0, x0, P0, params)  # its model functions, not its filter
+    x = x0 + rng.normal(0, 1, 30) * np.sqrt(np.diag(P0))
+    x[24:30] = x[[0, 1, 2, 6, 7, 8]]
+    out = []
+    dt = 0.01
+    for k in range(1, int(duration / dt) + 1):
+        ref.ekf.x = x.reshape(30, 1)
+        ref.t = (k - 1) * dt
+        ref.predict_to(k * dt)  # sets F, Q and the mean prediction
+        q = np.diag(ref.ekf.Q)
+        x = ref.x + rng.normal(0, 1, 30) * np.sqrt(q)
+        att, w = x[6:9], x[9:12]
+        from solero.reference.filterpy_ekf import euler_rates, rotate_back
+
+        gyro = w + x[15:18] + np.array([0, 0, x[21] * w[2]]) + rng.normal(0, p["gyro_sigma"], 3)
+        accel = rotate_back(att, x[12:15] + np.array([0, 0, p["gravity"]]))[0] + x[18:21]
+        accel = accel + rng.normal(0, p["accel_sigma"], 3)
+        row = {"t": k * dt, "x": x.copy(), "imu": (gyro, accel)}
+        if k % 2 == 0:
+            row["incl"] = att[:2] + rng.normal(0, p["inclinometer_sigma"], 2)
+        if k % 10 == 0:
+            vb = rotate_back(att, x[3:6])[0]
+            sv = np.sqrt(p["odometry_sigma"] ** 2 + p["odometry_accel_gain"] * np.linalg.norm(x[12:15]))
+            sy = np.sqrt(p["odometry_yaw_sigma"] ** 2 + p["odometry_yaw_gain"] * np.linalg.norm(w))
+            v = np.array([(1 + x[22]) * vb[0], vb[1], (1 + x[23]) * vb[2]]) + rng.normal(0, sv, 3)
+            row["odo"] = (v, (euler_rates(att) @ w)[2] + rng.normal(0, sy))
+        out.append(row)
+    return x0, P0, out
+
+
+def test_nees_is_inside_its_95_percent_bounds_on_the_models_own_monte_carlo():
+    """20 runs of 30 s drawn from the model itself: the time-averaged NEES of position, velocity and
+    attitude (9 dof) stays inside the two-sided 95% chi-square bounds of the 20-run average at
+    least 90% of the time (a wrong Jacobian, discretisation or information update fails this)."""
+    params = F.FilterParams(rate_sigma=0.2, acceleration_sigma=0.2, gyro_bias_sigma=0.005, accel_bias_sigma=0.05)
+    runs = 20
+    nees = []
+    for seed in range(runs):
+        x0, P0, rows = _simulate_model(params, seed)
+        f = F.RoverFilter(0.0, x0, P0, params)
+        series = []
+        for r in rows:
+            f.update_imu(r["t"], *r["imu"])
+            if "incl" in r:
+                f.update_inclinometer(r["t"], *r["incl"])
+            if "odo" in r:
+                f.update_odometry(r["t"], *r["odo"])
+            if len(series) < len(rows) and round(r["t"] * 100) % 10 == 0:
+                e = f.x[:9] - r["x"][:9]
+                e[8] = (e[8] + np.pi) % (2 * np.pi) - np.pi
+                series.append(float(e @ np.linalg.solve(f.P[:9, :9], e)))
+        nees.append(series)
+    avg = np.mean(nees, axis=0)
+    lo, hi = chi2.ppf(0.025, runs * 9) / runs, chi2.ppf(0.975, runs * 9) / runs
+    inside = float(np.mean((avg >= lo) & (avg <= hi)))
+    print(
+        f"\nNEES (9 dof, {runs} runs): mean {avg.mean():.2f}, bounds [{lo:.2f}, {hi:.2f}], inside {inside:.0%} of the time"
+    )
+    assert inside >= 0.9
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda f: f.update_imu(0.5, np.zeros(3), np.array([0, 0, np.nan])), "accel"),
+        (lambda f: f.update_imu(0.5, np.zeros(4), np.zeros(3)), "gyro"),
+        (
+            lambda f: (f.update_imu(1.0, np.zeros(3), np.array([0, 0, 9.81])), f.update_inclinometer(0.5, 0, 0)),
+            "before",
+        ),
+        (lambda f: f.update_vme(0.0, 1.0, np.zeros(3), np.zeros(3), np.eye(6)), "clone"),
+        (lambda f: f.update_odometry(0.5, np.zeros(3), float("inf")), "yaw_rate"),
+        (lambda f: f.update_position(0.5, np.zeros(3), -np.eye(3)), "positive definite"),
+        (lambda f: f.update(0.7, np.zeros(1), np.zeros(1), np.zeros((1, 30)), np.eye(1)), "predict_to"),
+    ],
+)
+def test_bad_input_is_refused(call, match):
+    x0, P0 = F.initial_state()
+    f = F.RoverFilter(0.0, x0, P0)
+    with pytest.raises(InputError, match=match):
+        call(f)
+
+
+def test_bad_parameters_and_shapes_are_refused():
+    with pytest.raises(InputError, match="rate_tau_s"):
+        F.FilterParams(rate_tau_s=0.0)
+    with pytest.raises(InputError, match="unknown parameter"):
+        F.FilterParams(rate_tau=1.0)
+    with pytest.raises(InputError, match="gate_vme"):
+        F.FilterParams(gate_vme=-1.0)
+    with pytest.raises(InputError, match="x0"):
+        F.RoverFilter(0.0, np.zeros(29), np.eye(30))
+    with pytest.raises(InputError, match="P0"):
+        F.RoverFilter(0.0, np.zeros(30), -np.eye(30))
+    with pytest.raises(InputError, match="sensors"):
+        F.run(None, sensors=("sonar",))
+
+
+# --- real data: EuRoC V1_01 IMU with 1 Hz position fixes from the ground truth -----------------
+
+#: EuRoC's IMU has x up; the filter's Euler angles want z up: body = this rotation of the IMU frame.
+BODY_FROM_IMU = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+def test_euroc_imu_with_position_fixes_tracks_attitude_and_gyro_biases(shared_data):
+    d = shared_data / "euroc_v1_01_easy"
+    if not (d / "groundtruth" / "V1_01_easy.csv").is_file():
+        pytest.skip(f"{d} has no groundtruth/V1_01_easy.csv")
+    imu = np.loadtxt(d / "mav0" / "imu0" / "data.csv", delimiter=",", comments="#")
+    gt = np.loadtxt(d / "groundtruth" / "V1_01_easy.csv", delimiter=",", comments="#")
+    t_imu = (imu[:, 0] - imu[0, 0]) * 1e-9
+    t_gt = (gt[:, 0] - imu[0, 0]) * 1e-9
+    gyro, acc = imu[:, 1:4] @ BODY_FROM_IMU.T, imu[:, 4:7] @ BODY_FROM_IMU.T
+    r_gt = _core.quat_to_rotation_matrix(np.ascontiguousarray(gt[:, 4:8])) @ BODY_FROM_IMU.T
+    q_gt = _core.rotation_matrix_to_quat(np.ascontiguousarray(r_gt))
+    bg_gt = gt[:, 11:14] @ BODY_FROM_IMU.T
+    # a MAV's IMU: propeller vibration (measured: ~0.1 rad/s and ~1 m/s² at rest) dominates the
+    # sensors' own noise densities, and the motion is faster than a rover's
+    params = F.FilterParams(
+        rate_tau_s=0.3, rate_sigma=1.5, acceleration_tau_s=0.5, acceleration_sigma=1.0,
+        gyro_sigma=0.2, accel_sigma=1.5, gyro_bias_sigma=0.1, accel_bias_sigma=0.2, velocity_noise=1e-3,
+    )  # fmt: skip
+    x0, P0 = F.initial_state(np.concatenate([gt[0, 1:4], q_gt[0]]), params=params, attitude_sigma=0.05, yaw_sigma=0.05)
+    # static initialisation: the MAV sits still for its first second; the gyro mean is the bias
+    still = t_imu < 1.0
+    x0[F.STATE["bg"]] = gyro[still].mean(axis=0)
+    P0[F.STATE["bg"], F.STATE["bg"]] = np.eye(3) * 2e-3**2
+    f = F.RoverFilter(t_imu[0], x0, P0, params)
+    H = np.zeros((3, 30))
+    H[:, F.STATE["p"]] = np.eye(3)
+    err, tilt, bias, times = [], [], [], []
+    next_fix = 1.0
+    for k in range(1, len(t_imu)):
+        if t_imu[k] >= next_fix and next_fix <= t_gt[-1]:
+            j = int(np.searchsorted(t_gt, next_fix))
+            if f.t <= t_gt[j] <= t_imu[k]:
+                f.predict_to(t_gt[j])
+                r = _core.quat_to_rotation_matrix(_core.quat_from_euler_zyx(f.x[None, 6:9]))[0]
+                d_r = r.T @ r_gt[j]
+                err.append(np.degrees(np.arccos(np.clip((np.trace(d_r) - 1) / 2, -1, 1))))
+                tilt.append(np.degrees(np.arccos(np.clip(r[:, 2] @ r_gt[j][:, 2], -1, 1))))
+                bias.append(f.x[F.STATE["bg"]] - bg_gt[j])
+                times.append(t_gt[j])
+                f.update(f.t, gt[j, 1:4], f.x[F.STATE["p"]], H, np.eye(3) * 1e-4)
+            next_fix += 1.0
+        f.update_imu(t_imu[k], gyro[k], acc[k])
+    times, err, tilt, bias = map(np.asarray, (times, err, tilt, bias))
+    late = times > 30.0
+    rms = lambda v: float(np.sqrt(np.mean(np.square(v))))  # noqa: E731
+    print(
+        f"\nEuRoC V1_01 IMU + 1 Hz fixes, after 30 s: attitude RMS {rms(err[late]):.2f}° (max {err[late].max():.2f}°), "
+        f"tilt RMS {rms(tilt[late]):.2f}° (max {tilt[late].max():.2f}°); gyro bias - ground truth: "
+        f"mean |.| {np.abs(bias[late]).mean(axis=0).round(4)} rad/s"
+    )
+    assert rms(tilt[late]) < 1.0
+    assert np.all(np.abs(bias[late]).mean(axis=0) < 3e-3)
