@@ -268,3 +268,27 @@ pub fn dmatrix_to_py<'py>(
 ) -> Bound<'py, PyArray2<f64>> {
     Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
+
+/// A 2-D uint8 image `(H, W)`, C-contiguous, borrowed read-only (not copied).
+pub fn image_u8<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<numpy::PyReadonlyArray2<'py, u8>> {
+    let arr = obj.cast::<numpy::PyArray2<u8>>().map_err(|_| {
+        input_error(
+            obj.py(),
+            format!(
+                "{name}: expected a uint8 grey image of shape (H, W), got {}",
+                describe(obj)
+            ),
+        )
+    })?;
+    let ro = arr.readonly();
+    if ro.as_slice().is_err() {
+        return Err(input_error(
+            obj.py(),
+            format!("{name}: expected a C-contiguous image (use numpy.ascontiguousarray)"),
+        ));
+    }
+    Ok(ro)
+}

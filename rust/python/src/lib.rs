@@ -10,6 +10,7 @@ mod fusion;
 mod geometry;
 mod odometry;
 mod rover;
+mod vision;
 
 use pyo3::prelude::*;
 
@@ -36,5 +37,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(evaluate::segment_drift, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::interpolate_poses, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::goal_error, m)?)?;
+    // Stereo visual motion estimation (Sect. 5, VME).
+    m.add_class::<vision::PyStereoVme>()?;
+    m.add_function(wrap_pyfunction!(vision::estimate_motion, m)?)?;
+    m.add_function(wrap_pyfunction!(vision::stereo_match, m)?)?;
+    m.add_function(wrap_pyfunction!(vision::vme_default_params, m)?)?;
     Ok(())
 }

@@ -1,0 +1,690 @@
+//! The motion between two stereo frames from the same points seen in both.
+//!
+//! 1. Each observation `[u_left, u_right, v]` is triangulated in its own frame.
+//! 2. RANSAC over minimal samples of three points: the absolute orientation of the two triplets
+//!    (Umeyama's closed form, without scale) gives a hypothesis `a_from_b`; a point is an inlier when
+//!    its two triangulations agree under it, in the metric of the stereo error model.
+//! 3. Refinement on the inliers: a two-view bundle adjustment over the motion and the points
+//!    (points in frame b), minimising `Σ |obs_b - π(X)|² + |obs_a - π(R X + t)|²` with
+//!    Levenberg-Marquardt; the points are eliminated by the Schur complement.
+//! 4. Covariance of the motion: `σ² (Jᵀ J)⁻¹` restricted to the motion, i.e. the inverse of the
+//!    Schur complement `S = H_mm - Σ H_mp H_pp⁻¹ H_pm` at the optimum, scaled up by the a-posteriori
+//!    variance factor when the residuals show more noise than `pixel_sigma` says.
+//!
+//! The motion is perturbed as `R = exp([δθ]x) R_hat`, `t = t_hat + δt`; the covariance is over
+//! `(δt, δθ)` (m², rad²), in frame a.
+
+use super::camera::StereoCamera;
+use super::{check_param, VisionError};
+use crate::evaluate::align::umeyama;
+use crate::geometry::{hat, so3_exp};
+use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3, Vector6};
+
+type Matrix6x3 = SMatrix<f64, 6, 3>;
+type Matrix3x6 = SMatrix<f64, 3, 6>;
+
+/// Settings of the motion stage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionParams {
+    /// Standard deviation of each of `u_left`, `u_right`, `v` (pixels).
+    pub pixel_sigma: f64,
+    /// A point is an inlier when its two triangulations agree under the motion within this many
+    /// standard deviations of the stereo error model (Mahalanobis distance, 3 degrees of freedom).
+    pub inlier_threshold_sigma: f64,
+    /// Largest number of RANSAC samples.
+    pub ransac_iterations: usize,
+    /// Probability of drawing at least one all-inlier sample (stops RANSAC early).
+    pub ransac_confidence: f64,
+    /// Observations with a smaller disparity (pixels) are not used.
+    pub min_disparity: f64,
+    /// Fewer inliers than this: no motion.
+    pub min_points: usize,
+    /// Levenberg-Marquardt iterations of the refinement.
+    pub refine_iterations: usize,
+    /// Seed of the sampler (the same seed gives the same result).
+    pub seed: u64,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        MotionParams {
+            pixel_sigma: 0.5,
+            inlier_threshold_sigma: 4.0,
+            ransac_iterations: 500,
+            ransac_confidence: 0.999,
+            min_disparity: 1.0,
+            min_points: 6,
+            refine_iterations: 20,
+            seed: 0,
+        }
+    }
+}
+
+impl MotionParams {
+    pub fn validate(&self) -> Result<(), VisionError> {
+        check_param(
+            self.pixel_sigma.is_finite() && self.pixel_sigma > 0.0,
+            "pixel_sigma",
+            "a standard deviation > 0 px",
+            self.pixel_sigma,
+        )?;
+        check_param(
+            self.inlier_threshold_sigma.is_finite() && self.inlier_threshold_sigma > 0.0,
+            "inlier_threshold_sigma",
+            "a threshold > 0 (standard deviations)",
+            self.inlier_threshold_sigma,
+        )?;
+        check_param(
+            (1..=1_000_000).contains(&self.ransac_iterations),
+            "ransac_iterations",
+            "1..1000000",
+            self.ransac_iterations as f64,
+        )?;
+        check_param(
+            self.ransac_confidence > 0.0 && self.ransac_confidence < 1.0,
+            "ransac_confidence",
+            "a probability in (0, 1)",
+            self.ransac_confidence,
+        )?;
+        check_param(
+            self.min_disparity.is_finite() && self.min_disparity >= 0.0,
+            "min_disparity",
+            "a disparity >= 0 px",
+            self.min_disparity,
+        )?;
+        check_param(
+            self.min_points >= 3,
+            "min_points",
+            "at least 3 points",
+            self.min_points as f64,
+        )?;
+        check_param(
+            self.refine_iterations <= 1000,
+            "refine_iterations",
+            "0..1000",
+            self.refine_iterations as f64,
+        )?;
+        Ok(())
+    }
+}
+
+/// The outcome of the motion stage. When `ok` is false, `rotation`, `translation` and
+/// `covariance` are the identity and zeros and must not be used; `reason` says why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Motion {
+    pub ok: bool,
+    pub reason: String,
+    /// `a_from_b`: `p_a = rotation * p_b + translation`.
+    pub rotation: Matrix3<f64>,
+    pub translation: Vector3<f64>,
+    /// Over `(x, y, z, rx, ry, rz)` of `a_from_b` in frame a (m², rad²).
+    pub covariance: Matrix6<f64>,
+    /// Per input row: used in the final estimate.
+    pub inliers: Vec<bool>,
+    /// Rows with a usable disparity in both frames.
+    pub n_valid: usize,
+    pub n_inliers: usize,
+    /// RMS of the stereo reprojection residuals of the inliers after refinement (pixels).
+    pub rms_px: f64,
+    /// The a-posteriori variance factor `s² = RSS / (σ² dof)` (1 when the noise is as stated).
+    pub variance_factor: f64,
+}
+
+impl Motion {
+    fn failed(n: usize, n_valid: usize, reason: String) -> Self {
+        Motion {
+            ok: false,
+            reason,
+            rotation: Matrix3::identity(),
+            translation: Vector3::zeros(),
+            covariance: Matrix6::zeros(),
+            inliers: vec![false; n],
+            n_valid,
+            n_inliers: 0,
+            rms_px: f64::NAN,
+            variance_factor: f64::NAN,
+        }
+    }
+}
+
+/// A small deterministic generator (SplitMix64): RANSAC needs uniform indices, not crypto.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        ((self.next() >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n
+    }
+}
+
+#[inline]
+fn residual(obs: &[f64; 3], pred: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(obs[0] - pred[0], obs[1] - pred[1], obs[2] - pred[2])
+}
+
+/// Squared Mahalanobis distances of the points under `a_from_b` = (r, t): the discrepancy
+/// `e = X_a - (R X_b + t)` of the two triangulations, weighted by `(Σ_a + R Σ_b Rᵀ)⁻¹` from the
+/// stereo error model (χ² with 3 degrees of freedom for an inlier). Points whose transfer falls
+/// behind camera a get infinity.
+fn classify(
+    r: &Matrix3<f64>,
+    t: &Vector3<f64>,
+    pa: &[Vector3<f64>],
+    pb: &[Vector3<f64>],
+    ca: &[Matrix3<f64>],
+    cb: &[Matrix3<f64>],
+    thr2: f64,
+) -> (Vec<usize>, f64) {
+    let mut inl = Vec::new();
+    let mut cost = 0.0;
+    for k in 0..pa.len() {
+        let y = r * pb[k] + t;
+        let d2 = if y.z > 0.0 {
+            let e = pa[k] - y;
+            match (ca[k] + r * cb[k] * r.transpose()).try_inverse() {
+                Some(m) => (e.transpose() * m * e)[(0, 0)],
+                None => f64::INFINITY,
+            }
+        } else {
+            f64::INFINITY
+        };
+        if d2 <= thr2 {
+            inl.push(k);
+            cost += d2;
+        } else {
+            cost += thr2;
+        }
+    }
+    (inl, cost)
+}
+
+struct Refined {
+    r: Matrix3<f64>,
+    t: Vector3<f64>,
+    rss: f64,
+    schur: Matrix6<f64>,
+}
+
+/// Levenberg-Marquardt on the motion and the points (in frame b); returns the motion, the residual
+/// sum of squares (px²) and the Schur complement of the motion at the optimum (unit weights).
+fn refine(
+    cam: &StereoCamera,
+    r0: Matrix3<f64>,
+    t0: Vector3<f64>,
+    xb: &[Vector3<f64>],
+    oa: &[[f64; 3]],
+    ob: &[[f64; 3]],
+    iterations: usize,
+) -> Option<Refined> {
+    let n = xb.len();
+    let mut r = r0;
+    let mut t = t0;
+    let mut x: Vec<Vector3<f64>> = xb.to_vec();
+    let cost = |r: &Matrix3<f64>, t: &Vector3<f64>, x: &[Vector3<f64>]| -> f64 {
+        let mut c = 0.0;
+        for i in 0..n {
+            let (Some(pa), Some(pb)) = (cam.project(&(r * x[i] + t)), cam.project(&x[i])) else {
+                return f64::INFINITY;
+            };
+            c += residual(&oa[i], &pa).norm_squared() + residual(&ob[i], &pb).norm_squared();
+        }
+        c
+    };
+    // Normal equations at the current estimate: H_mm, g_m, and per point H_pp, H_mp, g_p.
+    struct Blocks {
+        hmm: Matrix6<f64>,
+        gm: Vector6<f64>,
+        hpp: Vec<Matrix3<f64>>,
+        hmp: Vec<Matrix6x3>,
+        gp: Vec<Vector3<f64>>,
+    }
+    let blocks = |r: &Matrix3<f64>, t: &Vector3<f64>, x: &[Vector3<f64>]| -> Option<Blocks> {
+        let mut b = Blocks {
+            hmm: Matrix6::zeros(),
+            gm: Vector6::zeros(),
+            hpp: Vec::with_capacity(n),
+            hmp: Vec::with_capacity(n),
+            gp: Vec::with_capacity(n),
+        };
+        for i in 0..n {
+            let rx = r * x[i];
+            let y = rx + t;
+            let ra = residual(&oa[i], &cam.project(&y)?);
+            let rb = residual(&ob[i], &cam.project(&x[i])?);
+            let jy = cam.project_jacobian(&y);
+            // dY/d(δt, δθ) = [I, -[R X]x]
+            let mut dy = Matrix3x6::zeros();
+            dy.fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&Matrix3::identity());
+            dy.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-hat(&rx)));
+            let jm = jy * dy;
+            let jxa = jy * r;
+            let jxb = cam.project_jacobian(&x[i]);
+            b.hmm += jm.transpose() * jm;
+            b.gm += jm.transpose() * ra;
+            b.hpp.push(jxa.transpose() * jxa + jxb.transpose() * jxb);
+            b.hmp.push(jm.transpose() * jxa);
+            b.gp.push(jxa.transpose() * ra + jxb.transpose() * rb);
+        }
+        Some(b)
+    };
+    let schur =
+        |b: &Blocks, lambda: f64| -> Option<(Matrix6<f64>, Vector6<f64>, Vec<Matrix3<f64>>)> {
+            let mut s = b.hmm;
+            for k in 0..6 {
+                s[(k, k)] += lambda * b.hmm[(k, k)].max(1e-12);
+            }
+            let mut rhs = b.gm;
+            let mut inv = Vec::with_capacity(n);
+            for i in 0..n {
+                let mut hpp = b.hpp[i];
+                for k in 0..3 {
+                    hpp[(k, k)] += lambda * b.hpp[i][(k, k)].max(1e-12);
+                }
+                let hi = hpp.try_inverse()?;
+                let w = b.hmp[i] * hi;
+                s -= w * b.hmp[i].transpose();
+                rhs -= w * b.gp[i];
+                inv.push(hi);
+            }
+            Some((s, rhs, inv))
+        };
+    let mut c = cost(&r, &t, &x);
+    if !c.is_finite() {
+        return None;
+    }
+    let mut lambda = 1e-4;
+    for _ in 0..iterations {
+        let b = blocks(&r, &t, &x)?;
+        let mut improved = false;
+        for _ in 0..10 {
+            let (s, rhs, inv) = schur(&b, lambda)?;
+            let Some(dm) = s.cholesky().map(|ch| ch.solve(&rhs)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let dt = Vector3::new(dm[0], dm[1], dm[2]);
+            let dth = Vector3::new(dm[3], dm[4], dm[5]);
+            let r_new = so3_exp(&dth).to_rotation_matrix().into_inner() * r;
+            let t_new = t + dt;
+            let x_new: Vec<Vector3<f64>> = (0..n)
+                .map(|i| x[i] + inv[i] * (b.gp[i] - b.hmp[i].transpose() * dm))
+                .collect();
+            let c_new = cost(&r_new, &t_new, &x_new);
+            if c_new < c {
+                let small = c - c_new <= 1e-12 * c.max(1e-300) || dm.norm() < 1e-14;
+                r = r_new;
+                t = t_new;
+                x = x_new;
+                c = c_new;
+                lambda = (lambda * 0.1).max(1e-12);
+                improved = !small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let b = blocks(&r, &t, &x)?;
+    let (s, _, _) = schur(&b, 0.0)?;
+    Some(Refined {
+        r,
+        t,
+        rss: c,
+        schur: s,
+    })
+}
+
+/// The motion `a_from_b` from `obs_a[i]` and `obs_b[i]`, rows `[u_left, u_right, v]` of the same
+/// point `i` in frames a and b; robust to outlying rows.
+///
+/// Returns an error only for mismatched inputs or bad settings; a motion that cannot be estimated
+/// (too few usable points, degenerate geometry) comes back with `ok = false` and a reason.
+pub fn estimate_motion(
+    obs_a: &[[f64; 3]],
+    obs_b: &[[f64; 3]],
+    cam: &StereoCamera,
+    p: &MotionParams,
+) -> Result<Motion, VisionError> {
+    p.validate()?;
+    if obs_a.len() != obs_b.len() {
+        return Err(VisionError::ShapeMismatch {
+            what: "obs_b".into(),
+            expected: format!("{} rows, one per row of obs_a", obs_a.len()),
+            got: format!("{} rows", obs_b.len()),
+        });
+    }
+    let n = obs_a.len();
+    if let Some(i) = obs_a
+        .iter()
+        .chain(obs_b)
+        .position(|o| o.iter().any(|v| !v.is_finite()))
+    {
+        return Err(VisionError::InvalidParameter {
+            name: if i < n { "obs_a" } else { "obs_b" }.into(),
+            expected: "finite observations".into(),
+            got: format!("NaN or infinity in row {}", i % n.max(1)),
+        });
+    }
+    let mut valid = Vec::new();
+    let (mut pa, mut pb, mut ca, mut cb) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        if let (Some(a), Some(b), Some(sa), Some(sb)) = (
+            cam.triangulate(&obs_a[i], p.min_disparity),
+            cam.triangulate(&obs_b[i], p.min_disparity),
+            cam.point_covariance(&obs_a[i], p.pixel_sigma),
+            cam.point_covariance(&obs_b[i], p.pixel_sigma),
+        ) {
+            valid.push(i);
+            pa.push(a);
+            pb.push(b);
+            ca.push(sa);
+            cb.push(sb);
+        }
+    }
+    let thr2 = p.inlier_threshold_sigma * p.inlier_threshold_sigma;
+    let nv = valid.len();
+    if nv < p.min_points {
+        return Ok(Motion::failed(
+            n,
+            nv,
+            format!(
+                "too few points to solve: {nv} of {n} rows have a disparity >= {} px in both frames, {} needed",
+                p.min_disparity, p.min_points
+            ),
+        ));
+    }
+    // RANSAC over 3-point absolute orientations.
+    let mut rng = SplitMix(p.seed ^ 0x5EED_0F50_1E60);
+    let mut best: Option<(Vec<usize>, f64, Matrix3<f64>, Vector3<f64>)> = None;
+    let mut needed = p.ransac_iterations as f64;
+    let mut it = 0usize;
+    let scale = pb.iter().map(|q| q.norm()).fold(0.0, f64::max).max(1e-9);
+    while (it as f64) < needed.min(p.ransac_iterations as f64) {
+        it += 1;
+        let i0 = rng.below(nv);
+        let mut i1 = rng.below(nv);
+        let mut i2 = rng.below(nv);
+        if nv >= 3 {
+            while i1 == i0 {
+                i1 = rng.below(nv);
+            }
+            while i2 == i0 || i2 == i1 {
+                i2 = rng.below(nv);
+            }
+        }
+        let (b0, b1, b2) = (pb[i0], pb[i1], pb[i2]);
+        if (b1 - b0).cross(&(b2 - b0)).norm() < 1e-6 * scale * scale {
+            continue;
+        }
+        let Ok(sim) = umeyama(&[b0, b1, b2], &[pa[i0], pa[i1], pa[i2]], false) else {
+            continue;
+        };
+        let (inl, cost) = classify(&sim.rotation, &sim.translation, &pa, &pb, &ca, &cb, thr2);
+        let better = match &best {
+            None => true,
+            Some((bi, bc, _, _)) => inl.len() > bi.len() || (inl.len() == bi.len() && cost < *bc),
+        };
+        if better {
+            let w = inl.len() as f64 / nv as f64;
+            if w > 0.0 {
+                let den = (1.0 - w.powi(3)).max(1e-12).ln();
+                needed = if den < 0.0 {
+                    ((1.0 - p.ransac_confidence).ln() / den).ceil().max(1.0)
+                } else {
+                    needed
+                };
+            }
+            best = Some((inl, cost, sim.rotation, sim.translation));
+        }
+    }
+    let Some((mut inl, _, mut r, mut t)) = best else {
+        return Ok(Motion::failed(
+            n,
+            nv,
+            "degenerate geometry: every sample of three points was (nearly) collinear".into(),
+        ));
+    };
+    // Refine, re-classify with the refined motion, refine again.
+    let mut refined = None;
+    for _round in 0..2 {
+        if inl.len() < p.min_points {
+            break;
+        }
+        let xb: Vec<Vector3<f64>> = inl.iter().map(|&k| pb[k]).collect();
+        let oa: Vec<[f64; 3]> = inl.iter().map(|&k| obs_a[valid[k]]).collect();
+        let ob: Vec<[f64; 3]> = inl.iter().map(|&k| obs_b[valid[k]]).collect();
+        let Some(rf) = refine(cam, r, t, &xb, &oa, &ob, p.refine_iterations) else {
+            break;
+        };
+        r = rf.r;
+        t = rf.t;
+        refined = Some((inl.clone(), rf));
+        let (new_inl, _) = classify(&r, &t, &pa, &pb, &ca, &cb, thr2);
+        if new_inl == inl {
+            break;
+        }
+        inl = new_inl;
+    }
+    let Some((inl, rf)) = refined else {
+        return Ok(Motion::failed(
+            n,
+            nv,
+            format!(
+                "too few inliers: {} of {nv} points agree on a motion within {} sigma, {} needed",
+                inl.len(),
+                p.inlier_threshold_sigma,
+                p.min_points
+            ),
+        ));
+    };
+    let ni = inl.len();
+    let sigma2 = p.pixel_sigma * p.pixel_sigma;
+    let dof = (3 * ni).saturating_sub(6).max(1) as f64;
+    let s2 = rf.rss / (sigma2 * dof);
+    let Some(info_inv) = rf.schur.try_inverse() else {
+        return Ok(Motion::failed(
+            n,
+            nv,
+            "singular motion problem: the points do not constrain all six degrees of freedom"
+                .into(),
+        ));
+    };
+    let mut cov = info_inv * (sigma2 * s2.max(1.0));
+    cov = 0.5 * (cov + cov.transpose());
+    if !cov.iter().all(|v| v.is_finite()) || (0..6).any(|k| cov[(k, k)] <= 0.0) {
+        return Ok(Motion::failed(
+            n,
+            nv,
+            "singular motion problem: the covariance is not positive definite".into(),
+        ));
+    }
+    let mut mask = vec![false; n];
+    for &k in &inl {
+        mask[valid[k]] = true;
+    }
+    Ok(Motion {
+        ok: true,
+        reason: String::new(),
+        rotation: rf.r,
+        translation: rf.t,
+        covariance: cov,
+        inliers: mask,
+        n_valid: nv,
+        n_inliers: ni,
+        rms_px: (rf.rss / (6 * ni) as f64).sqrt(),
+        variance_factor: s2,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::so3_log;
+    use nalgebra::UnitQuaternion;
+
+    fn cam() -> StereoCamera {
+        StereoCamera::new(580.0, 580.0, 319.5, 239.5, 0.1, 640, 480).unwrap()
+    }
+
+    struct Gauss(SplitMix);
+    impl Gauss {
+        fn uniform(&mut self) -> f64 {
+            (self.0.next() >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn normal(&mut self) -> f64 {
+            let (u1, u2) = (self.uniform().max(1e-300), self.uniform());
+            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        }
+    }
+
+    /// Points in frame b, their observations in both frames under `a_from_b` = (r, t).
+    fn scene(
+        g: &mut Gauss,
+        n: usize,
+        r: &Matrix3<f64>,
+        t: &Vector3<f64>,
+    ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let c = cam();
+        let (mut oa, mut ob) = (Vec::new(), Vec::new());
+        while oa.len() < n {
+            let p = Vector3::new(
+                g.uniform() * 3.0 - 1.5,
+                g.uniform() * 2.0 - 1.0,
+                1.0 + g.uniform() * 4.0,
+            );
+            let (Some(a), Some(b)) = (c.project(&(r * p + t)), c.project(&p)) else {
+                continue;
+            };
+            if a[0] < 0.0 || a[0] > 640.0 || b[0] < 0.0 || b[0] > 640.0 || a[1] < 0.0 || b[1] < 0.0
+            {
+                continue;
+            }
+            oa.push(a);
+            ob.push(b);
+        }
+        (oa, ob)
+    }
+
+    fn truth() -> (Matrix3<f64>, Vector3<f64>) {
+        let q = UnitQuaternion::from_euler_angles(0.02, -0.05, 0.03);
+        (
+            q.to_rotation_matrix().into_inner(),
+            Vector3::new(0.04, -0.01, 0.12),
+        )
+    }
+
+    #[test]
+    fn noise_free_motion_is_recovered_exactly_despite_outliers() {
+        let mut g = Gauss(SplitMix(1));
+        let (r, t) = truth();
+        let (mut oa, ob) = scene(&mut g, 100, &r, &t);
+        for o in oa.iter_mut().take(30) {
+            // 30 % gross outliers: random observations anywhere in the image.
+            let d = 2.0 + g.uniform() * 60.0;
+            let u = g.uniform() * 600.0 + 20.0;
+            *o = [u, u - d, g.uniform() * 440.0 + 20.0];
+        }
+        let m = estimate_motion(&oa, &ob, &cam(), &MotionParams::default()).unwrap();
+        assert!(m.ok, "{}", m.reason);
+        assert!(
+            (m.translation - t).norm() < 1e-9,
+            "t error {}",
+            (m.translation - t).norm()
+        );
+        assert!((m.rotation - r).norm() < 1e-9);
+        assert!(
+            m.n_inliers >= 69 && m.n_inliers <= 71,
+            "{} inliers",
+            m.n_inliers
+        );
+        assert!(m.inliers[30..].iter().all(|&b| b));
+    }
+
+    #[test]
+    fn noisy_errors_are_consistent_with_the_covariance() {
+        let (r, t) = truth();
+        let mut g = Gauss(SplitMix(7));
+        let sigma = 0.5;
+        let trials = 200;
+        let mut chi2 = Vec::new();
+        for k in 0..trials {
+            let (mut oa, mut ob) = scene(&mut g, 80, &r, &t);
+            for o in oa.iter_mut().chain(ob.iter_mut()) {
+                for v in o.iter_mut() {
+                    *v += sigma * g.normal();
+                }
+            }
+            for o in oa.iter_mut().take(24) {
+                let u = g.uniform() * 600.0 + 20.0;
+                *o = [u, u - 2.0 - g.uniform() * 60.0, g.uniform() * 440.0 + 20.0];
+            }
+            let p = MotionParams {
+                pixel_sigma: sigma,
+                seed: k,
+                ..Default::default()
+            };
+            let m = estimate_motion(&oa, &ob, &cam(), &p).unwrap();
+            assert!(m.ok, "{}", m.reason);
+            let dth = so3_log(&UnitQuaternion::from_matrix(&(r * m.rotation.transpose())));
+            let e = Vector6::new(
+                t.x - m.translation.x,
+                t.y - m.translation.y,
+                t.z - m.translation.z,
+                dth.x,
+                dth.y,
+                dth.z,
+            );
+            chi2.push((e.transpose() * m.covariance.try_inverse().unwrap() * e)[(0, 0)]);
+        }
+        let mean = chi2.iter().sum::<f64>() / trials as f64;
+        let above = chi2.iter().filter(|&&c| c > 12.59).count() as f64 / trials as f64;
+        eprintln!(
+            "{trials} trials: mean chi2 {mean:.2} (6 expected), {above:.3} above the 95 % quantile"
+        );
+        assert!((4.8..7.2).contains(&mean), "mean chi2 {mean} (6 expected)");
+        assert!(above < 0.1, "{above} above the 95 % quantile");
+    }
+
+    #[test]
+    fn too_few_points_give_no_motion_and_say_why() {
+        let (r, t) = truth();
+        let mut g = Gauss(SplitMix(3));
+        let (oa, ob) = scene(&mut g, 4, &r, &t);
+        let m = estimate_motion(&oa, &ob, &cam(), &MotionParams::default()).unwrap();
+        assert!(!m.ok);
+        assert!(m.reason.contains("too few"), "{}", m.reason);
+        // Every row at infinity (zero disparity).
+        let inf = vec![[100.0, 100.0, 50.0]; 20];
+        let m = estimate_motion(&inf, &inf, &cam(), &MotionParams::default()).unwrap();
+        assert!(!m.ok && m.reason.contains("disparity"));
+    }
+
+    #[test]
+    fn mismatched_rows_are_an_error() {
+        let a = vec![[10.0, 5.0, 3.0]; 5];
+        let b = vec![[10.0, 5.0, 3.0]; 4];
+        assert!(estimate_motion(&a, &b, &cam(), &MotionParams::default()).is_err());
+    }
+
+    #[test]
+    fn collinear_points_are_refused() {
+        let c = cam();
+        let (oa, ob): (Vec<_>, Vec<_>) = (0..20)
+            .map(|k| {
+                let p = Vector3::new(0.1 * k as f64 - 1.0, 0.0, 3.0);
+                (c.project(&p).unwrap(), c.project(&p).unwrap())
+            })
+            .unzip();
+        let m = estimate_motion(&oa, &ob, &c, &MotionParams::default()).unwrap();
+        assert!(!m.ok, "collinear points gave a motion");
+    }
+}

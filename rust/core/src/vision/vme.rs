@@ -1,0 +1,421 @@
+//! The online stereo visual motion estimator: one rectified pair at a time.
+//!
+//! Per pair: Harris corners in the left image, their stereo observations (ZNCC along the row),
+//! matching against the previous frame's corners around the position predicted by the last motion,
+//! then the robust motion `cam_prev_from_cam_curr` with its covariance. The quality is judged as the
+//! paper does in zone C of Fig. 10: with fewer than `min_tracked3` points tracked across three
+//! consecutive images the estimate is marked unreliable and its covariance inflated, so that a
+//! filter gives it less weight; with too few points to solve there is no motion, and a reason.
+
+use super::camera::StereoCamera;
+use super::features::{detect, DetectorParams};
+use super::image::Integral;
+use super::motion::{estimate_motion, Motion, MotionParams};
+use super::stereo::{match_corners, Prepared, StereoParams};
+use super::track::{match_frames, TrackParams};
+use super::{check_param, GrayImage, VisionError};
+use crate::geometry::{so3_exp, so3_log};
+use nalgebra::{Matrix3, Matrix6, UnitQuaternion, Vector3};
+
+/// Every setting of the estimator, each stage's in its own struct.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VmeParams {
+    pub detector: DetectorParams,
+    pub stereo: StereoParams,
+    pub track: TrackParams,
+    pub motion: MotionParams,
+    /// Search half-size (pixels) when there is no motion to predict from (the first pair, or after
+    /// a failure).
+    pub initial_search_radius_px: f64,
+    /// The paper's zone C threshold: fewer points tracked across three images make the estimate
+    /// unreliable.
+    pub min_tracked3: usize,
+    /// An unreliable estimate's covariance is multiplied by this times `min_tracked3 / n` (n the
+    /// count that fell short).
+    pub unreliable_inflation: f64,
+}
+
+impl Default for VmeParams {
+    fn default() -> Self {
+        VmeParams {
+            detector: DetectorParams::default(),
+            stereo: StereoParams::default(),
+            track: TrackParams::default(),
+            motion: MotionParams::default(),
+            initial_search_radius_px: 100.0,
+            min_tracked3: 30,
+            unreliable_inflation: 10.0,
+        }
+    }
+}
+
+impl VmeParams {
+    pub fn validate(&self) -> Result<(), VisionError> {
+        self.detector.validate()?;
+        self.stereo.validate()?;
+        self.track.validate()?;
+        self.motion.validate()?;
+        check_param(
+            self.initial_search_radius_px.is_finite() && self.initial_search_radius_px >= 1.0,
+            "initial_search_radius_px",
+            "a radius >= 1 pixel",
+            self.initial_search_radius_px,
+        )?;
+        check_param(
+            self.unreliable_inflation.is_finite() && self.unreliable_inflation >= 1.0,
+            "unreliable_inflation",
+            "a factor >= 1",
+            self.unreliable_inflation,
+        )?;
+        Ok(())
+    }
+}
+
+/// One motion estimate between two frames.
+///
+/// `rotation` and `translation` are `a_from_b` = `cam_prev_from_cam_curr` (`p_prev = R p_curr + t`,
+/// metres); `covariance` is over `(x, y, z, rx, ry, rz)` in the previous camera frame (m², rad²),
+/// already inflated when `reliable` is false. When `ok` is false there is no motion: the
+/// rotation, translation and covariance are the identity and zeros and `reason` says why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionEstimate {
+    pub ok: bool,
+    pub reliable: bool,
+    pub reason: String,
+    pub rotation: Matrix3<f64>,
+    pub translation: Vector3<f64>,
+    pub covariance: Matrix6<f64>,
+    pub t0: f64,
+    pub t1: f64,
+    pub n_features: usize,
+    pub n_stereo: usize,
+    pub n_tracked: usize,
+    pub n_tracked3: usize,
+    pub n_inliers: usize,
+    pub rms_px: f64,
+    pub variance_factor: f64,
+}
+
+impl MotionEstimate {
+    /// The estimate from a motion, judged on `count` (points tracked across three images, or the
+    /// inliers where no third image exists) against `min_count`.
+    pub fn judge(
+        m: &Motion,
+        t0: f64,
+        t1: f64,
+        count: usize,
+        what: &str,
+        min_count: usize,
+        inflation: f64,
+    ) -> Self {
+        let mut e = MotionEstimate {
+            ok: m.ok,
+            reliable: false,
+            reason: m.reason.clone(),
+            rotation: m.rotation,
+            translation: m.translation,
+            covariance: m.covariance,
+            t0,
+            t1,
+            n_features: 0,
+            n_stereo: 0,
+            n_tracked: m.inliers.len(),
+            n_tracked3: 0,
+            n_inliers: m.n_inliers,
+            rms_px: m.rms_px,
+            variance_factor: m.variance_factor,
+        };
+        if !m.ok {
+            return e;
+        }
+        if count >= min_count {
+            e.reliable = true;
+        } else {
+            let factor = inflation * (min_count as f64 / count.max(1) as f64);
+            e.covariance *= factor;
+            e.reason = format!(
+                "unreliable: {count} {what} (fewer than {min_count}); covariance inflated x{factor:.1}"
+            );
+        }
+        e
+    }
+
+    fn failed(t0: f64, t1: f64, reason: String) -> Self {
+        MotionEstimate {
+            ok: false,
+            reliable: false,
+            reason,
+            rotation: Matrix3::identity(),
+            translation: Vector3::zeros(),
+            covariance: Matrix6::zeros(),
+            t0,
+            t1,
+            n_features: 0,
+            n_stereo: 0,
+            n_tracked: 0,
+            n_tracked3: 0,
+            n_inliers: 0,
+            rms_px: f64::NAN,
+            variance_factor: f64::NAN,
+        }
+    }
+}
+
+struct Frame {
+    t: f64,
+    index: usize,
+    left: Vec<u8>,
+    integral: Integral,
+    corners: Vec<(usize, usize)>,
+    obs: Vec<[f64; 3]>,
+    track_len: Vec<u32>,
+}
+
+/// The online estimator. Feed it rectified pairs in time order with [`StereoVme::process`].
+pub struct StereoVme {
+    camera: StereoCamera,
+    params: VmeParams,
+    prev: Option<Frame>,
+    /// The last motion and the time it spanned, for predicting where corners go.
+    last: Option<(Matrix3<f64>, Vector3<f64>, f64)>,
+}
+
+impl StereoVme {
+    pub fn new(camera: StereoCamera, params: VmeParams) -> Result<Self, VisionError> {
+        params.validate()?;
+        Ok(StereoVme {
+            camera,
+            params,
+            prev: None,
+            last: None,
+        })
+    }
+
+    pub fn camera(&self) -> &StereoCamera {
+        &self.camera
+    }
+
+    pub fn params(&self) -> &VmeParams {
+        &self.params
+    }
+
+    /// Forgets the previous frame (the next pair starts afresh).
+    pub fn reset(&mut self) {
+        self.prev = None;
+        self.last = None;
+    }
+
+    /// The motion from the previous pair to this one (`t`, seconds).
+    ///
+    /// Errors: images whose size differs from each other or from the camera, or a time that does
+    /// not follow the previous frame's.
+    pub fn process(
+        &mut self,
+        t: f64,
+        left: &GrayImage<'_>,
+        right: &GrayImage<'_>,
+    ) -> Result<MotionEstimate, VisionError> {
+        let cam = self.camera;
+        let size = |img: &GrayImage<'_>| (img.width(), img.height());
+        for (name, img) in [("left", left), ("right", right)] {
+            if size(img) != (cam.width, cam.height) {
+                return Err(VisionError::ShapeMismatch {
+                    what: name.into(),
+                    expected: format!(
+                        "an image of the camera's size (H, W) = ({}, {})",
+                        cam.height, cam.width
+                    ),
+                    got: format!("({}, {})", img.height(), img.width()),
+                });
+            }
+        }
+        if !t.is_finite() {
+            return Err(VisionError::InvalidParameter {
+                name: "t".into(),
+                expected: "a finite time (s)".into(),
+                got: format!("{t}"),
+            });
+        }
+        if let Some(p) = &self.prev {
+            if !(t > p.t) {
+                return Err(VisionError::TimeNotIncreasing {
+                    previous: p.t,
+                    got: t,
+                });
+            }
+        }
+        let pr = &self.params;
+        let corners = detect(left, &pr.detector);
+        let lp = Prepared::new(*left);
+        let rp = Prepared::new(*right);
+        let stereo = match_corners(&lp, &rp, &corners, &pr.stereo);
+        let mut pts = Vec::new();
+        let mut obs = Vec::new();
+        for (c, o) in corners.iter().zip(&stereo) {
+            if let Some(o) = o {
+                pts.push((c.x, c.y));
+                obs.push(*o);
+            }
+        }
+        let (n_features, n_stereo) = (corners.len(), pts.len());
+        let mut left_copy = Vec::with_capacity(cam.width * cam.height);
+        for y in 0..cam.height {
+            left_copy.extend_from_slice(left.row(y));
+        }
+        let Some(mut prev) = self.prev.take() else {
+            let n = pts.len();
+            self.prev = Some(Frame {
+                t,
+                index: 0,
+                left: left_copy,
+                integral: lp.integral,
+                corners: pts,
+                obs,
+                track_len: vec![1; n],
+            });
+            let mut e = MotionEstimate::failed(
+                t,
+                t,
+                "first frame: no previous frame to measure a motion from".into(),
+            );
+            e.n_features = n_features;
+            e.n_stereo = n_stereo;
+            return Ok(e);
+        };
+        let identical = prev.left == left_copy;
+        let prev_img = Prepared {
+            img: GrayImage::contiguous(&prev.left, cam.width, cam.height)?,
+            integral: std::mem::take(&mut prev.integral),
+        };
+        let dt = t - prev.t;
+        let predict = |last: Option<(Matrix3<f64>, Vector3<f64>, f64)>| -> Vec<(f64, f64)> {
+            prev.obs
+                .iter()
+                .zip(&prev.corners)
+                .map(|(o, &(x, y))| {
+                    let fallback = (x as f64, y as f64);
+                    let Some((r, tr, dt_last)) = last else {
+                        return fallback;
+                    };
+                    // Constant velocity: the last motion scaled to this interval.
+                    let s = (dt / dt_last).clamp(0.0, 3.0);
+                    let phi = so3_log(&UnitQuaternion::from_matrix(&r)) * s;
+                    let rs = so3_exp(&phi).to_rotation_matrix().into_inner();
+                    let Some(p) = cam.triangulate(o, pr.stereo.min_disparity) else {
+                        return fallback;
+                    };
+                    match cam.project(&(rs.transpose() * (p - tr * s))) {
+                        Some(q) => (q[0], q[2]),
+                        None => fallback,
+                    }
+                })
+                .collect()
+        };
+        let attempt = |last: Option<(Matrix3<f64>, Vector3<f64>, f64)>,
+                       radius: f64|
+         -> Result<(Vec<(usize, usize)>, Motion), VisionError> {
+            let predicted = predict(last);
+            let pairs = match_frames(
+                &prev_img,
+                &prev.corners,
+                &predicted,
+                &lp,
+                &pts,
+                &pr.track,
+                radius,
+            );
+            let oa: Vec<[f64; 3]> = pairs.iter().map(|&(i, _)| prev.obs[i]).collect();
+            let ob: Vec<[f64; 3]> = pairs.iter().map(|&(_, j)| obs[j]).collect();
+            let m = estimate_motion(&oa, &ob, &cam, &pr.motion)?;
+            Ok((pairs, m))
+        };
+        let (mut pairs, mut m) = if self.last.is_some() {
+            attempt(self.last, pr.track.search_radius_px)?
+        } else {
+            attempt(None, pr.initial_search_radius_px)?
+        };
+        if self.last.is_some() && (!m.ok || m.n_inliers < pr.min_tracked3) {
+            // The prediction may be what failed (a sudden tilt): search again around the old positions.
+            let (p2, m2) = attempt(None, pr.initial_search_radius_px)?;
+            if m2.ok && (!m.ok || m2.n_inliers > m.n_inliers) {
+                pairs = p2;
+                m = m2;
+            }
+        }
+        prev.integral = prev_img.integral;
+        let mut track_len = vec![1u32; pts.len()];
+        let mut n3 = 0;
+        for (k, &(i, j)) in pairs.iter().enumerate() {
+            if m.ok && m.inliers[k] {
+                track_len[j] = prev.track_len[i] + 1;
+                if prev.track_len[i] >= 2 {
+                    n3 += 1;
+                }
+            }
+        }
+        let three_images = prev.index >= 1;
+        let mut e = if three_images {
+            MotionEstimate::judge(
+                &m,
+                prev.t,
+                t,
+                n3,
+                "points tracked across three images",
+                pr.min_tracked3,
+                pr.unreliable_inflation,
+            )
+        } else {
+            MotionEstimate::judge(
+                &m,
+                prev.t,
+                t,
+                m.n_inliers,
+                "inliers (first motion: no third image yet)",
+                pr.min_tracked3,
+                pr.unreliable_inflation,
+            )
+        };
+        if !m.ok {
+            e.reason = if n_features == 0 {
+                "no interest points in the left image (black or textureless?)".into()
+            } else if n_stereo < pr.motion.min_points {
+                format!(
+                    "too few stereo matches: {n_stereo} of {n_features} interest points ({} needed); {}",
+                    pr.motion.min_points, m.reason
+                )
+            } else {
+                format!(
+                    "{} matched to the previous frame; {}",
+                    pairs.len(),
+                    m.reason
+                )
+            };
+        } else if identical {
+            e.reliable = false;
+            e.covariance = m.covariance * pr.unreliable_inflation;
+            e.reason = format!(
+                "identical frames: the image did not change at all (a frozen camera?); zero motion, covariance inflated x{}",
+                pr.unreliable_inflation
+            );
+        }
+        e.n_features = n_features;
+        e.n_stereo = n_stereo;
+        e.n_tracked = pairs.len();
+        e.n_tracked3 = n3;
+        self.last = if m.ok {
+            Some((m.rotation, m.translation, dt))
+        } else {
+            None
+        };
+        self.prev = Some(Frame {
+            t,
+            index: prev.index + 1,
+            left: left_copy,
+            integral: lp.integral,
+            corners: pts,
+            obs,
+            track_len,
+        });
+        Ok(e)
+    }
+}
