@@ -175,7 +175,7 @@ class StereoCamera:
         size = c0["size"]
         cam1_from_cam0 = np.linalg.inv(c1["T_BS"]) @ c0["T_BS"]
         r1, r2, p1, p2, _q, _roi1, _roi2 = cv2.stereoRectify(
-            c0["K"], c0["D"], c1["K"], c1["D"], size, cam1_from_cam0[:3, :3], cam1_from_cam0[:3, 3],
+            c0["K"], c0["D"], c1["K"], c1["D"], size, cam1_from_cam0[:3, :3].copy(), cam1_from_cam0[:3, 3:].copy(),
             flags=cv2.CALIB_ZERO_DISPARITY, alpha=0,
         )  # fmt: skip
         maps = (

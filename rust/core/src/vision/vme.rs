@@ -5,7 +5,9 @@
 //! then the robust motion `cam_prev_from_cam_curr` with its covariance. The quality is judged as the
 //! paper does in zone C of Fig. 10: with fewer than `min_tracked3` points tracked across three
 //! consecutive images the estimate is marked unreliable and its covariance inflated, so that a
-//! filter gives it less weight; with too few points to solve there is no motion, and a reason.
+//! filter gives it less weight; with too few points to solve there is no motion, and a reason. A
+//! frame with too few stereo points (black, textureless) does not replace the previous frame, so
+//! the next motion spans the gap (its `t0` says from when).
 
 use super::camera::StereoCamera;
 use super::features::{detect, DetectorParams};
@@ -402,6 +404,14 @@ impl StereoVme {
         e.n_stereo = n_stereo;
         e.n_tracked = pairs.len();
         e.n_tracked3 = n3;
+        if n_stereo < pr.motion.min_points {
+            // This frame cannot anchor the next motion: the previous frame stays the reference, so
+            // that the next motion spans the gap.
+            e.reason
+                .push_str("; the previous frame stays the reference");
+            self.prev = Some(prev);
+            return Ok(e);
+        }
         self.last = if m.ok {
             Some((m.rotation, m.translation, dt))
         } else {
