@@ -282,3 +282,77 @@ class InformationFilter:
         Raises:
             InputError: wrong shapes, NaN, a noise or innovation covariance not positive definite.
         """
+
+# ---------------------------------------------------------------- stereo visual motion estimation
+# (Sect. 5, VME; see solero.vision for the Python API and the conventions)
+
+#: The default settings of the stereo VME (the single source of the defaults).
+VME_DEFAULT_PARAMS: dict[str, object]
+
+def estimate_motion(
+    obs_a: F64,
+    obs_b: F64,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    baseline_m: float,
+    width: int,
+    height: int,
+    params: dict[str, object] | None = None,
+) -> dict[str, object]:
+    """The motion ``a_from_b`` from ``(N, 3)`` rows ``[u_left, u_right, v]`` of the same points at a
+    and b. Returns the estimate's fields (``ok``, ``reliable``, ``reason``, ``rotation (3, 3)``,
+    ``translation (3,)``, ``covariance (6, 6)``, counts, ``rms_px``, ``variance_factor``) plus
+    ``inliers (N,)`` and ``n_valid``.
+
+    Raises:
+        InputError: arrays that are not finite float64 ``(N, 3)``, mismatched rows, bad camera or
+            settings.
+    """
+
+def stereo_match(
+    left: npt.NDArray[np.uint8],
+    right: npt.NDArray[np.uint8],
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    baseline_m: float,
+    params: dict[str, object] | None = None,
+) -> dict[str, object]:
+    """Interest points of the left image and their stereo matches: ``pixels (N, 2)``, ``obs (N, 3)``,
+    ``points (N, 3)`` (left camera frame, m), ``covariances (N, 3, 3)`` (m²) and ``n_features``.
+
+    Raises:
+        InputError: images that are not C-contiguous uint8 ``(H, W)`` of the same shape, bad settings.
+    """
+
+class StereoVME:
+    """The online stereo VME over rectified pairs (``cam_prev_from_cam_curr`` motions).
+
+    Raises:
+        InputError: a bad camera or settings.
+    """
+
+    def __init__(
+        self,
+        fx: float,
+        fy: float,
+        cx: float,
+        cy: float,
+        baseline_m: float,
+        width: int,
+        height: int,
+        params: dict[str, object] | None = None,
+    ) -> None: ...
+    def process(self, t: float, left: npt.NDArray[np.uint8], right: npt.NDArray[np.uint8]) -> dict[str, object]:
+        """One pair at time ``t`` (s), read in place with the GIL released; returns the estimate's
+        fields as a dict.
+
+        Raises:
+            InputError: images that are not C-contiguous uint8 ``(H, W)`` of the camera's size, or a
+                time not after the previous pair's.
+        """
+    def reset(self) -> None:
+        """Forgets the previous frame."""

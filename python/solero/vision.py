@@ -51,7 +51,7 @@ __all__ = [
     "stereo_match",
 ]
 
-_D = _core.vme_default_params()
+_D = _core.VME_DEFAULT_PARAMS
 
 
 # ------------------------------------------------------------------------------------------ camera

@@ -41,6 +41,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vision::PyStereoVme>()?;
     m.add_function(wrap_pyfunction!(vision::estimate_motion, m)?)?;
     m.add_function(wrap_pyfunction!(vision::stereo_match, m)?)?;
-    m.add_function(wrap_pyfunction!(vision::vme_default_params, m)?)?;
+    m.add("VME_DEFAULT_PARAMS", vision::vme_default_params(m.py())?)?;
     Ok(())
 }

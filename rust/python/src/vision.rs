@@ -1,6 +1,6 @@
 //! Bindings of `solero_core::vision`: the online stereo VME, the motion stage alone, and stereo
 //! matching of one pair. Images are read in place (read-only numpy views, no copy) with the GIL
-//! released; settings come as a dict whose defaults live in the core (`vme_default_params`).
+//! released; settings come as a dict whose defaults live in the core (`VME_DEFAULT_PARAMS`).
 
 use crate::arrays::{dmatrix_to_py, image_u8, rows, rows_to_py, vector_to_py};
 use crate::errors::{input_error, IntoPyResult};
@@ -109,8 +109,8 @@ fn params_from(py: Python<'_>, d: Option<&Bound<'_, PyDict>>) -> PyResult<VmePar
     Ok(p)
 }
 
-/// The default settings of the stereo VME, as a dict (the single source of the defaults).
-#[pyfunction]
+/// The default settings of the stereo VME, as a dict (the single source of the defaults; exported as
+/// the constant `VME_DEFAULT_PARAMS`).
 pub fn vme_default_params<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     let p = VmeParams::default();
     let d = PyDict::new(py);

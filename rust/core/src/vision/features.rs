@@ -104,45 +104,40 @@ pub fn harris_response(img: &GrayImage<'_>, k: f64, r: usize) -> Vec<f32> {
             xy[o + x] = gx * gy;
         }
     }
-    // Box sums, horizontal then vertical (running sums).
-    let boxed = |src: &[f32]| -> Vec<f32> {
+    // The box applied twice is a triangular window of weights 1, 2, .., 2r+1, .., 2, 1 (so that a
+    // corner has a single peak); filtered horizontally then vertically, loops that vectorise.
+    let weights: Vec<f32> = (0..=4 * r)
+        .map(|i| (2 * r + 1) as f32 - (i as f32 - 2.0 * r as f32).abs())
+        .collect();
+    let half = 2 * r;
+    let filtered = |src: &[f32]| -> Vec<f32> {
         let mut tmp = vec![0f32; n];
-        let span = 2 * r + 1;
-        for y in 0..h {
-            let s = &src[y * w..(y + 1) * w];
-            let t = &mut tmp[y * w..(y + 1) * w];
-            if w < span {
-                continue;
-            }
-            let mut acc: f32 = s[..span].iter().sum();
-            t[r] = acc;
-            for x in r + 1..w - r {
-                acc += s[x + r] - s[x - r - 1];
-                t[x] = acc;
+        if w > 2 * half {
+            for y in 0..h {
+                let s = &src[y * w..(y + 1) * w];
+                let t = &mut tmp[y * w + half..(y + 1) * w - half];
+                for (i, &wt) in weights.iter().enumerate() {
+                    for (o, v) in t.iter_mut().zip(&s[i..]) {
+                        *o += wt * *v;
+                    }
+                }
             }
         }
         let mut out = vec![0f32; n];
-        if h < span {
-            return out;
-        }
-        let mut acc = vec![0f32; w];
-        for yy_ in 0..span {
-            for (a, v) in acc.iter_mut().zip(&tmp[yy_ * w..(yy_ + 1) * w]) {
-                *a += *v;
+        if h > 2 * half {
+            for y in half..h - half {
+                let o = &mut out[y * w..(y + 1) * w];
+                for (i, &wt) in weights.iter().enumerate() {
+                    let row = &tmp[(y + i - half) * w..(y + i - half + 1) * w];
+                    for (a, v) in o.iter_mut().zip(row) {
+                        *a += wt * *v;
+                    }
+                }
             }
-        }
-        out[r * w..(r + 1) * w].copy_from_slice(&acc);
-        for y in r + 1..h - r {
-            let (add, sub) = ((y + r) * w, (y - r - 1) * w);
-            for x in 0..w {
-                acc[x] += tmp[add + x] - tmp[sub + x];
-            }
-            out[y * w..(y + 1) * w].copy_from_slice(&acc);
         }
         out
     };
-    // The box applied twice: a triangular window, so that a corner has a single peak.
-    let (sxx, syy, sxy) = (boxed(&boxed(&xx)), boxed(&boxed(&yy)), boxed(&boxed(&xy)));
+    let (sxx, syy, sxy) = (filtered(&xx), filtered(&yy), filtered(&xy));
     let kf = k as f32;
     let m = 2 * r + 1;
     let mut resp = vec![0f32; n];

@@ -137,8 +137,37 @@ pub(crate) fn textured(s: (i64, i64), r: usize, min_std: f64) -> bool {
     var > min_std * min_std && var > 0.0
 }
 
-/// The best disparity of the patch of `a` at `(x, y)` searched in `b` along the same row, in the
-/// direction `sign` (-1: b is the right image, to the left of x). Returns (disparity, costs).
+/// `dots[k]` = Σ patch(a at (xa, y)) · patch(b at (xb0 + k, y)) for k in 0..count; the patches of
+/// `b` slide along the row, so each step is a multiply-add over contiguous pixels.
+fn sliding_dots(
+    a: &Prepared<'_>,
+    xa: usize,
+    b: &Prepared<'_>,
+    xb0: usize,
+    y: usize,
+    count: usize,
+    r: usize,
+    dots: &mut Vec<u32>,
+) {
+    dots.clear();
+    dots.resize(count, 0);
+    for dy in 0..=2 * r {
+        let ra = &a.img.row(y + dy - r)[xa - r..=xa + r];
+        let rb = b.img.row(y + dy - r);
+        for (dx, &p) in ra.iter().enumerate() {
+            let p = p as u32;
+            let seg = &rb[xb0 - r + dx..xb0 - r + dx + count];
+            for (acc, &q) in dots.iter_mut().zip(seg) {
+                *acc += p * q as u32;
+            }
+        }
+    }
+}
+
+/// The ZNCC of the patch of `a` at `(x, y)` against the patches of `b` along the same row, at
+/// disparities `0..=dmax` in the direction `sign` (-1: b is the right image, to the left of x).
+/// Returns the best disparity; `costs[d]` holds every correlation.
+#[allow(clippy::too_many_arguments)]
 fn search_row(
     a: &Prepared<'_>,
     b: &Prepared<'_>,
@@ -147,6 +176,7 @@ fn search_row(
     sign: isize,
     p: &StereoParams,
     costs: &mut Vec<f64>,
+    dots: &mut Vec<u32>,
 ) -> Option<usize> {
     let r = p.patch_radius;
     let w = b.img.width();
@@ -155,11 +185,23 @@ fn search_row(
     } else {
         p.max_disparity.min((w - 1 - r).checked_sub(x)?)
     };
+    let n = ((2 * r + 1) * (2 * r + 1)) as i64;
     let sa = stats(a, x, y, r);
+    let var_a = n * sa.1 - sa.0 * sa.0;
+    // The leftmost patch of b searched, and where disparity d sits in `dots`.
+    let xb0 = if sign < 0 { x - dmax } else { x };
+    sliding_dots(a, x, b, xb0, y, dmax + 1, r, dots);
     costs.clear();
     for d in 0..=dmax {
-        let xb = (x as isize + sign * d as isize) as usize;
-        costs.push(zncc(a, x, y, sa, b, xb, y, r));
+        let k = if sign < 0 { dmax - d } else { d };
+        let xb = xb0 + k;
+        let (sb, qb) = stats(b, xb, y, r);
+        let var_b = n * qb - sb * sb;
+        costs.push(if var_a <= 0 || var_b <= 0 {
+            -1.0
+        } else {
+            (n * dots[k] as i64 - sa.0 * sb) as f64 / ((var_a as f64) * (var_b as f64)).sqrt()
+        });
     }
     let (best, _) = costs.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
     Some(best)
@@ -178,6 +220,7 @@ pub fn match_corners(
     let (w, h) = (left.img.width(), left.img.height());
     let mut costs = Vec::with_capacity(p.max_disparity + 1);
     let mut back = Vec::with_capacity(p.max_disparity + 1);
+    let mut dots = Vec::with_capacity(p.max_disparity + 1);
     corners
         .iter()
         .map(|c| {
@@ -188,13 +231,13 @@ pub fn match_corners(
             if !textured(stats(left, x, y, r), r, p.min_patch_std) {
                 return None;
             }
-            let d = search_row(left, right, x, y, -1, p, &mut costs)?;
+            let d = search_row(left, right, x, y, -1, p, &mut costs, &mut dots)?;
             if d == 0 || d + 1 >= costs.len() || costs[d] < p.min_zncc {
                 return None;
             }
             // Left-right consistency: the right patch's best match back in the left image.
             let xr = x - d;
-            let d_back = search_row(right, left, xr, y, 1, p, &mut back)?;
+            let d_back = search_row(right, left, xr, y, 1, p, &mut back, &mut dots)?;
             if d_back.abs_diff(d) > 1 {
                 return None;
             }
