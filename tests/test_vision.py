@@ -44,7 +44,7 @@ def scene(rng: np.random.Generator, n: int, r: np.ndarray, t: np.ndarray, outlie
         pts.extend(p[inside])
     p = np.array(pts[:n])
     oa, ob = project(CAM, p @ r.T + t), project(CAM, p)
-    k = int(round(outliers * n))
+    k = round(outliers * n)
     u = rng.uniform(20, 620, k)
     oa[:k] = np.c_[u, u - rng.uniform(2, 60, k), rng.uniform(20, 460, k)]
     return oa, ob, k
@@ -86,7 +86,9 @@ def test_estimate_motion_errors_follow_the_predicted_covariance_chi_square_with_
         chi2.append(err @ np.linalg.solve(e.covariance, err))
     chi2 = np.array(chi2)
     above = np.mean(chi2 > CHI2_6_95)
-    print(f"{trials} trials, 30 % outliers: mean chi2 {chi2.mean():.2f} (6 expected), {above:.1%} above the 95 % quantile")
+    print(
+        f"{trials} trials, 30 % outliers: mean chi2 {chi2.mean():.2f} (6 expected), {above:.1%} above the 95 % quantile"
+    )
     assert 5.2 < chi2.mean() < 6.9
     assert above < 0.09
 

@@ -428,9 +428,7 @@ def _pair(left: object, right: object, camera: StereoCamera | None) -> tuple[np.
     left = _image(left, "left", camera)
     right = _image(right, "right", None)
     if right.shape != left.shape:
-        raise InputError(
-            f"right: expected the left image's shape {left.shape} (a rectified pair), got {right.shape}"
-        )
+        raise InputError(f"right: expected the left image's shape {left.shape} (a rectified pair), got {right.shape}")
     return left, right
 
 

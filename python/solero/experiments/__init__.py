@@ -126,7 +126,11 @@ class Experiment:
 _REGISTRY: dict[str, Experiment] = {}
 
 #: Modules that register experiments, imported by :func:`load_all`. Each paper section adds its own.
-EXPERIMENT_MODULES: tuple[str, ...] = ("solero.experiments.rover", "solero.experiments.odometry")
+EXPERIMENT_MODULES: tuple[str, ...] = (
+    "solero.experiments.rover",
+    "solero.experiments.odometry",
+    "solero.experiments.vision",
+)
 
 
 def register(experiment: Experiment) -> Experiment:
@@ -217,6 +221,12 @@ PAPER_CLAIMS: tuple[Claim, ...] = (
         "Sect. 5",
         "When all the wheels slip, odometry and IMU alone do not detect it; VME corrects the error.",
         "fusion_all_wheel_slip",
+    ),
+    Claim(
+        "S5.vme_better",
+        "Sect. 5",
+        "In general, VME produces better estimates than the other sensors (but at a much slower rate).",
+        "vision_vme",
     ),
     Claim(
         "S5.vme_rejection",

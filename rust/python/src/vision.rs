@@ -14,6 +14,9 @@ use solero_core::vision::{
     stereo::match_corners, stereo::Prepared, GrayImage, MotionEstimate, StereoVme, VmeParams,
 };
 
+/// One stereo point: left pixel, observation, triangulated point, its covariance.
+type Found = ([f64; 2], [f64; 3], [f64; 3], [[f64; 3]; 3]);
+
 const KEYS: &[&str] = &[
     "harris_k",
     "harris_window_radius",
@@ -327,7 +330,7 @@ pub fn stereo_match<'py>(
     let (n_features, found) = py.detach(|| {
         let corners = detect(&li, &p.detector);
         let m = match_corners(&Prepared::new(li), &Prepared::new(ri), &corners, &p.stereo);
-        let found: Vec<([f64; 2], [f64; 3], [f64; 3], [[f64; 3]; 3])> = m
+        let found: Vec<Found> = m
             .iter()
             .flatten()
             .filter_map(|o| {

@@ -90,7 +90,7 @@ impl StereoCamera {
     #[inline]
     pub fn triangulate(&self, obs: &[f64; 3], min_disparity: f64) -> Option<Vector3<f64>> {
         let d = obs[0] - obs[1];
-        if !(d >= min_disparity.max(1e-9)) {
+        if d.is_nan() || d < min_disparity.max(1e-9) {
             return None;
         }
         let z = self.fx * self.baseline_m / d;
@@ -104,7 +104,7 @@ impl StereoCamera {
     /// The stereo observation `[u_left, u_right, v]` of a point in front of the camera (z > 0).
     #[inline]
     pub fn project(&self, p: &Vector3<f64>) -> Option<[f64; 3]> {
-        if !(p.z > 1e-9) {
+        if p.z.is_nan() || p.z <= 1e-9 {
             return None;
         }
         let iz = 1.0 / p.z;
@@ -137,7 +137,7 @@ impl StereoCamera {
     /// deviation `sigma_px` on `u_left`, `u_right` and `v` (first-order propagation, `J sigma² Jᵀ`).
     pub fn point_covariance(&self, obs: &[f64; 3], sigma_px: f64) -> Option<Matrix3<f64>> {
         let d = obs[0] - obs[1];
-        if !(d > 1e-9) {
+        if d.is_nan() || d <= 1e-9 {
             return None;
         }
         let b = self.baseline_m;

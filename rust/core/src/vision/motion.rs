@@ -22,6 +22,10 @@ use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3, Vector6};
 
 type Matrix6x3 = SMatrix<f64, 6, 3>;
 type Matrix3x6 = SMatrix<f64, 3, 6>;
+/// The reduced system of the motion (`S`, right-hand side) and each point block's inverse.
+type Reduced = (Matrix6<f64>, Vector6<f64>, Vec<Matrix3<f64>>);
+/// A RANSAC hypothesis: inlier indices, cost, rotation, translation.
+type Hypothesis = (Vec<usize>, f64, Matrix3<f64>, Vector3<f64>);
 
 /// Settings of the motion stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -274,27 +278,26 @@ fn refine(
         }
         Some(b)
     };
-    let schur =
-        |b: &Blocks, lambda: f64| -> Option<(Matrix6<f64>, Vector6<f64>, Vec<Matrix3<f64>>)> {
-            let mut s = b.hmm;
-            for k in 0..6 {
-                s[(k, k)] += lambda * b.hmm[(k, k)].max(1e-12);
+    let schur = |b: &Blocks, lambda: f64| -> Option<Reduced> {
+        let mut s = b.hmm;
+        for k in 0..6 {
+            s[(k, k)] += lambda * b.hmm[(k, k)].max(1e-12);
+        }
+        let mut rhs = b.gm;
+        let mut inv = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut hpp = b.hpp[i];
+            for k in 0..3 {
+                hpp[(k, k)] += lambda * b.hpp[i][(k, k)].max(1e-12);
             }
-            let mut rhs = b.gm;
-            let mut inv = Vec::with_capacity(n);
-            for i in 0..n {
-                let mut hpp = b.hpp[i];
-                for k in 0..3 {
-                    hpp[(k, k)] += lambda * b.hpp[i][(k, k)].max(1e-12);
-                }
-                let hi = hpp.try_inverse()?;
-                let w = b.hmp[i] * hi;
-                s -= w * b.hmp[i].transpose();
-                rhs -= w * b.gp[i];
-                inv.push(hi);
-            }
-            Some((s, rhs, inv))
-        };
+            let hi = hpp.try_inverse()?;
+            let w = b.hmp[i] * hi;
+            s -= w * b.hmp[i].transpose();
+            rhs -= w * b.gp[i];
+            inv.push(hi);
+        }
+        Some((s, rhs, inv))
+    };
     let mut c = cost(&r, &t, &x);
     if !c.is_finite() {
         return None;
@@ -404,7 +407,7 @@ pub fn estimate_motion(
     }
     // RANSAC over 3-point absolute orientations.
     let mut rng = SplitMix(p.seed ^ 0x5EED_0F50_1E60);
-    let mut best: Option<(Vec<usize>, f64, Matrix3<f64>, Vector3<f64>)> = None;
+    let mut best: Option<Hypothesis> = None;
     let mut needed = p.ransac_iterations as f64;
     let mut it = 0usize;
     let scale = pb.iter().map(|q| q.norm()).fold(0.0, f64::max).max(1e-9);

@@ -98,6 +98,7 @@ fn stats(p: &Prepared<'_>, x: usize, y: usize, r: usize) -> (i64, i64) {
 /// ZNCC between the patch of `a` at `(xa, ya)` and the patch of `b` at `(xb, yb)`; both inside
 /// their images. `sa` are `a`'s patch statistics. Returns -1 for a flat patch.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn zncc(
     a: &Prepared<'_>,
     xa: usize,
@@ -139,6 +140,7 @@ pub(crate) fn textured(s: (i64, i64), r: usize, min_std: f64) -> bool {
 
 /// `dots[k]` = Σ patch(a at (xa, y)) · patch(b at (xb0 + k, y)) for k in 0..count; the patches of
 /// `b` slide along the row, so each step is a multiply-add over contiguous pixels.
+#[allow(clippy::too_many_arguments)]
 fn sliding_dots(
     a: &Prepared<'_>,
     xa: usize,
@@ -291,7 +293,7 @@ mod tests {
                 (
                     next() * 0.6 + 0.05,
                     next() * 0.6 + 0.05,
-                    next() * 6.28,
+                    next() * std::f64::consts::TAU,
                     next(),
                 )
             })

@@ -239,7 +239,7 @@ impl StereoVme {
             });
         }
         if let Some(p) = &self.prev {
-            if !(t > p.t) {
+            if t <= p.t {
                 return Err(VisionError::TimeNotIncreasing {
                     previous: p.t,
                     got: t,
