@@ -221,6 +221,51 @@ def test_zone_c_fewer_than_30_three_image_tracks_marks_the_estimate_unreliable(r
     assert np.allclose(e.covariance, est[1].covariance * factor)
 
 
+@pytest.fixture(scope="session")
+def block_run(tmp_path_factory):
+    """Over an 11.6 cm block: the rover tilts by 10-25 degrees between 2 Hz frames as it climbs."""
+    path = tmp_path_factory.getbasetemp() / "vision_block.npz"
+    if not path.exists():
+        from solero.sim import Rover, Terrain
+
+        rover = Rover(Terrain.steps([0.116], [0.6], lengths=0.5), stereo=True, seed=0)
+        log = rover.drive([(1.8, 0.0)], speed=0.1, timeout=90)
+        rover.close()
+        log.save(path)
+    return solero.SensorLog.load(path)
+
+
+def test_zone_c_on_a_block_climb_the_few_track_estimates_are_flagged_and_they_are_the_bad_ones(block_run):
+    """The paper's zone C: when the rover tilts fast, fewer than 30 points survive three images; those
+    estimates are flagged unreliable (or give no motion), and they carry the large errors."""
+    from solero.reference import opencv_vme
+
+    log = block_run
+    res = vision.run(log, frame="camera")
+    truth = log.truth.interpolate(log.stereo.t)
+    cams = truth.matrices() @ vision._matrix_from_pose(log.meta["stereo_camera"]["body_from_left"], "b")
+    good, flagged = [], []
+    for k, e in enumerate(res.estimates[2:], start=2):
+        if e.n_tracked3 < 30:
+            assert not e.reliable and (not e.ok or "three images" in e.reason)
+        if not e.ok:
+            assert e.translation is None and e.reason
+            continue
+        true = np.linalg.inv(cams[k - 1]) @ cams[k]
+        (good if e.reliable else flagged).append(np.linalg.norm(true[:3, 3] - e.translation))
+    body = vision.run(log).trajectory
+    ref, _ = opencv_vme.run(log)
+    ours, theirs = drift_pct(body, truth), drift_pct(ref, truth)
+    print(
+        f"block climb: {len(flagged)} unreliable and {len(res.held)} failed of {len(res.estimates) - 1} motions; "
+        f"median translation error {np.median(good) * 1e3:.2f} mm reliable vs {np.median(flagged) * 1e3:.2f} mm "
+        f"unreliable; drift solero {ours:.2f} %, OpenCV {theirs:.2f} %"
+    )
+    assert len(flagged) >= 5, "the climb shows zone C"
+    assert np.median(flagged) > 2 * np.median(good)
+    assert ours <= theirs
+
+
 # ------------------------------------------------------------------------------- degenerate input
 @pytest.fixture(scope="module")
 def pair(rover_run):

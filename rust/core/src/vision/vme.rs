@@ -27,7 +27,7 @@ pub struct VmeParams {
     pub track: TrackParams,
     pub motion: MotionParams,
     /// Search half-size (pixels) when there is no motion to predict from (the first pair, or after
-    /// a failure).
+    /// a failure); a last retry searches 2.5 times wider.
     pub initial_search_radius_px: f64,
     /// The paper's zone C threshold: fewer points tracked across three images make the estimate
     /// unreliable.
@@ -336,12 +336,19 @@ impl StereoVme {
         } else {
             attempt(None, pr.initial_search_radius_px)?
         };
-        if self.last.is_some() && (!m.ok || m.n_inliers < pr.min_tracked3) {
-            // The prediction may be what failed (a sudden tilt): search again around the old positions.
-            let (p2, m2) = attempt(None, pr.initial_search_radius_px)?;
-            if m2.ok && (!m.ok || m2.n_inliers > m.n_inliers) {
-                pairs = p2;
-                m = m2;
+        // The prediction may be what failed (a sudden tilt): search again around the old positions,
+        // then, as a last resort, in a window 2.5 times wider (a fast rotation between frames).
+        let retries = [
+            (self.last.is_some(), pr.initial_search_radius_px),
+            (true, 2.5 * pr.initial_search_radius_px),
+        ];
+        for (when, radius) in retries {
+            if when && (!m.ok || m.n_inliers < pr.min_tracked3) {
+                let (p2, m2) = attempt(None, radius)?;
+                if m2.ok && (!m.ok || m2.n_inliers > m.n_inliers) {
+                    pairs = p2;
+                    m = m2;
+                }
             }
         }
         prev.integral = prev_img.integral;
