@@ -436,3 +436,153 @@ impl StereoVme {
         Ok(e)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const W: usize = 320;
+    const H: usize = 240;
+    const F: f64 = 300.0;
+    const B: f64 = 0.1;
+    const Z: f64 = 1.5;
+
+    fn cam() -> StereoCamera {
+        StereoCamera::new(F, F, 159.5, 119.5, B, W, H).unwrap()
+    }
+
+    /// A smooth random texture (a sum of sinusoids), defined at any real position.
+    fn texture() -> impl Fn(f64, f64) -> u8 {
+        let mut s: u64 = 99;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let waves: Vec<(f64, f64, f64, f64)> = (0..60)
+            .map(|_| {
+                let a = next() * std::f64::consts::TAU;
+                let k = 0.08 + 0.5 * next();
+                (
+                    k * a.cos(),
+                    k * a.sin(),
+                    next() * std::f64::consts::TAU,
+                    next(),
+                )
+            })
+            .collect();
+        move |x, y| {
+            let v: f64 = waves
+                .iter()
+                .map(|(a, b, ph, amp)| amp * (a * x + b * y + ph).sin())
+                .sum();
+            (128.0 + 25.0 * v).clamp(0.0, 255.0) as u8
+        }
+    }
+
+    /// The pair seen by the rig translated by `tx` metres along its x axis, facing a fronto-parallel
+    /// textured plane at depth Z: the plane shifts by `F tx / Z` pixels, disparity `F B / Z`.
+    fn pair(tex: &impl Fn(f64, f64) -> u8, tx: f64) -> (Vec<u8>, Vec<u8>) {
+        let shift = F * tx / Z;
+        let d = F * B / Z;
+        let mut l = vec![0u8; W * H];
+        let mut r = vec![0u8; W * H];
+        for y in 0..H {
+            for x in 0..W {
+                l[y * W + x] = tex(x as f64 + shift, y as f64);
+                r[y * W + x] = tex(x as f64 + shift + d, y as f64);
+            }
+        }
+        (l, r)
+    }
+
+    fn feed(vme: &mut StereoVme, t: f64, p: &(Vec<u8>, Vec<u8>)) -> MotionEstimate {
+        let l = GrayImage::contiguous(&p.0, W, H).unwrap();
+        let r = GrayImage::contiguous(&p.1, W, H).unwrap();
+        vme.process(t, &l, &r).unwrap()
+    }
+
+    #[test]
+    fn a_sideways_motion_over_a_plane_is_measured_and_three_image_tracks_counted() {
+        let tex = texture();
+        let mut vme = StereoVme::new(cam(), VmeParams::default()).unwrap();
+        let first = feed(&mut vme, 0.0, &pair(&tex, 0.0));
+        assert!(!first.ok && first.reason.contains("first frame"));
+        let steps = [0.02, 0.045, 0.07];
+        let mut prev = 0.0;
+        for (k, &tx) in steps.iter().enumerate() {
+            let e = feed(&mut vme, (k + 1) as f64, &pair(&tex, tx));
+            assert!(e.ok, "{}", e.reason);
+            // cam_prev_from_cam_curr: the current camera sits (tx - prev) to the right.
+            let err = (e.translation - Vector3::new(tx - prev, 0.0, 0.0)).norm();
+            assert!(
+                err < 2e-3,
+                "step {k}: translation {:?}, error {err}",
+                e.translation
+            );
+            assert!((e.rotation - Matrix3::identity()).norm() < 5e-3);
+            assert!(e.n_inliers >= 30, "{} inliers", e.n_inliers);
+            if k == 0 {
+                assert_eq!(e.n_tracked3, 0);
+            } else {
+                assert!(e.n_tracked3 >= 30, "{} three-image tracks", e.n_tracked3);
+                assert!(e.reliable, "{}", e.reason);
+            }
+            prev = tx;
+        }
+    }
+
+    #[test]
+    fn a_black_frame_gives_no_motion_and_does_not_replace_the_reference() {
+        let tex = texture();
+        let mut vme = StereoVme::new(cam(), VmeParams::default()).unwrap();
+        feed(&mut vme, 0.0, &pair(&tex, 0.0));
+        let black = (vec![0u8; W * H], vec![0u8; W * H]);
+        let e = feed(&mut vme, 1.0, &black);
+        assert!(
+            !e.ok && e.reason.contains("no interest points"),
+            "{}",
+            e.reason
+        );
+        let e = feed(&mut vme, 2.0, &pair(&tex, 0.03));
+        assert!(e.ok && e.t0 == 0.0 && e.t1 == 2.0, "{}", e.reason);
+        assert!((e.translation.x - 0.03).abs() < 2e-3);
+    }
+
+    #[test]
+    fn identical_frames_are_not_trusted() {
+        let tex = texture();
+        let p = pair(&tex, 0.0);
+        let mut vme = StereoVme::new(cam(), VmeParams::default()).unwrap();
+        feed(&mut vme, 0.0, &p);
+        let e = feed(&mut vme, 1.0, &p);
+        assert!(e.ok && !e.reliable && e.reason.contains("identical"));
+        assert!(e.translation.norm() < 1e-9);
+    }
+
+    #[test]
+    fn wrong_sizes_and_times_are_errors() {
+        let tex = texture();
+        let p = pair(&tex, 0.0);
+        let mut vme = StereoVme::new(cam(), VmeParams::default()).unwrap();
+        let l = GrayImage::contiguous(&p.0, W, H).unwrap();
+        let small = GrayImage::contiguous(&p.1[..W * (H - 1)], W, H - 1).unwrap();
+        assert!(matches!(
+            vme.process(0.0, &l, &small),
+            Err(VisionError::ShapeMismatch { .. })
+        ));
+        let r = GrayImage::contiguous(&p.1, W, H).unwrap();
+        vme.process(1.0, &l, &r).unwrap();
+        assert!(matches!(
+            vme.process(1.0, &l, &r),
+            Err(VisionError::TimeNotIncreasing { .. })
+        ));
+        assert!(vme.process(f64::NAN, &l, &r).is_err());
+        let bad = VmeParams {
+            unreliable_inflation: 0.5,
+            ..Default::default()
+        };
+        assert!(StereoVme::new(cam(), bad).is_err());
+    }
+}
