@@ -326,9 +326,9 @@ class MotionEstimate:
         n_tracked: matched to the previous frame.
         n_tracked3: inliers tracked across three consecutive images (the paper's zone C count).
         n_inliers: points used in the final estimate.
-        rms_px: RMS stereo reprojection residual of the inliers, pixels.
+        rms_px: RMS stereo reprojection residual of the inliers, pixels (NaN when ``ok`` is False).
         variance_factor: residuals against ``pixel_sigma`` (1: as stated; the covariance is scaled
-            up by it when above 1).
+            up by it when above 1; NaN when ``ok`` is False).
         inliers: per input row, for :func:`estimate_motion` (None for :class:`StereoVME`).
     """
 

@@ -68,6 +68,7 @@ def run_vme(ctx: Context) -> ExperimentResult:
         row[0].axhline(30, color="tab:red", ls="--", label="zone C threshold (30)")
         row[0].set_xlabel("t [s]")
         row[0].set_ylabel("points")
+        row[0].set_ylim(bottom=0)
         row[0].set_title(f"{name}: three-image tracks", fontsize=9)
         row[0].legend(fontsize=7)
         pitch = np.degrees(c["truth"].euler()[:, 1])
