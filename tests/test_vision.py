@@ -146,18 +146,34 @@ def test_bad_settings_and_cameras_are_refused():
 
 
 # ------------------------------------------------------------------------------ rendered rover runs
-@pytest.fixture(scope="session")
-def rover_run(tmp_path_factory):
-    """About 3 m over rocks, stereo at the simulator's 2 Hz, rendered once per session."""
-    path = tmp_path_factory.getbasetemp() / "vision_rocks.npz"
+def rendered(tmp_path_factory, name: str) -> solero.SensorLog:
+    """A rendered rover run over rough ground, stereo at the simulator's 2 Hz, cached per session."""
+    path = tmp_path_factory.getbasetemp() / f"vision_{name}.npz"
     if not path.exists():
         from solero.sim import Rover, Terrain
 
-        rover = Rover(Terrain.rocks(seed=3, size=8.0), stereo=True, seed=0)
-        log = rover.drive([(1.5, 0.0), (3.0, 0.3)], speed=0.1, timeout=60)
+        terrain, waypoints, seed = {
+            # about 3 m over rocks, a gentle bend
+            "rocks": (Terrain.rocks(seed=3, size=8.0), [(1.5, 0.0), (3.0, 0.3)], 0),
+            # about 2.4 m over hills with a 60 degree turn (the odometry experiment's surface)
+            "hills": (
+                Terrain.hills(seed=4, amplitude=0.05, wavelength=0.8, size=6.0),
+                [(0.6, 0.0), (1.2, 0.1), (1.7, 0.35), (2.1, 0.7)],
+                1,
+            ),
+            # over an 11.6 cm block: the rover tilts by 10-25 degrees between frames as it climbs
+            "block": (Terrain.steps([0.116], [0.6], lengths=0.5), [(1.8, 0.0)], 0),
+        }[name]
+        rover = Rover(terrain, stereo=True, seed=seed)
+        log = rover.drive(waypoints, speed=0.1, timeout=90)
         rover.close()
         log.save(path)
     return solero.SensorLog.load(path)
+
+
+@pytest.fixture(scope="session")
+def rover_run(tmp_path_factory):
+    return rendered(tmp_path_factory, "rocks")
 
 
 def drift_pct(traj: solero.Trajectory, truth: solero.Trajectory) -> float:
@@ -165,22 +181,29 @@ def drift_pct(traj: solero.Trajectory, truth: solero.Trajectory) -> float:
     return 100 * float(np.linalg.norm(traj.positions[-1] - truth.positions[-1])) / truth.path_length
 
 
-def test_rendered_rough_terrain_drift_is_within_2pct_and_no_worse_than_opencv(rover_run):
+@pytest.mark.parametrize("terrain", ["rocks", "hills"])
+def test_rendered_rough_terrain_drift_is_within_2pct_and_no_worse_than_opencv(tmp_path_factory, terrain):
     from solero.reference import opencv_vme
 
-    log = rover_run
+    log = rendered(tmp_path_factory, terrain)
     truth = log.truth.interpolate(log.stereo.t)
     assert 2.0 <= truth.path_length <= 4.0
     res = vision.run(log)
     ref, _ = opencv_vme.run(log)
     ours, theirs = drift_pct(res.trajectory, truth), drift_pct(ref, truth)
     print(
-        f"{log.stereo.n} pairs over {truth.path_length:.2f} m: drift solero {ours:.3f} %, OpenCV {theirs:.3f} % "
+        f"{terrain}: {log.stereo.n} pairs over {truth.path_length:.2f} m: drift solero {ours:.3f} %, OpenCV {theirs:.3f} % "
         f"of the distance; held {res.held}"
     )
     assert ours <= 2.0
     assert ours <= theirs
     assert res.held == [] and all(e.ok for e in res.estimates[1:])
+    # A motion flagged reliable is never far off (at most 5 mm over a 50 mm step).
+    body_from_cam = vision._matrix_from_pose(log.meta["stereo_camera"]["body_from_left"], "b")
+    cams = truth.matrices() @ body_from_cam
+    for k, e in enumerate(res.estimates[1:], start=1):
+        true = np.linalg.inv(cams[k - 1]) @ cams[k]
+        assert not e.reliable or np.linalg.norm(true[:3, 3] - e.translation) < 5e-3, k
 
 
 def test_rendered_run_counts_three_image_tracks_and_motions_follow_their_covariance(rover_run):
@@ -223,16 +246,7 @@ def test_zone_c_fewer_than_30_three_image_tracks_marks_the_estimate_unreliable(r
 
 @pytest.fixture(scope="session")
 def block_run(tmp_path_factory):
-    """Over an 11.6 cm block: the rover tilts by 10-25 degrees between 2 Hz frames as it climbs."""
-    path = tmp_path_factory.getbasetemp() / "vision_block.npz"
-    if not path.exists():
-        from solero.sim import Rover, Terrain
-
-        rover = Rover(Terrain.steps([0.116], [0.6], lengths=0.5), stereo=True, seed=0)
-        log = rover.drive([(1.8, 0.0)], speed=0.1, timeout=90)
-        rover.close()
-        log.save(path)
-    return solero.SensorLog.load(path)
+    return rendered(tmp_path_factory, "block")
 
 
 def test_zone_c_on_a_block_climb_the_few_track_estimates_are_flagged_and_they_are_the_bad_ones(block_run):

@@ -6,7 +6,8 @@
 //!    its two triangulations agree under it, in the metric of the stereo error model.
 //! 3. Refinement on the inliers: a two-view bundle adjustment over the motion and the points
 //!    (points in frame b), minimising `Σ |obs_b - π(X)|² + |obs_a - π(R X + t)|²` with
-//!    Levenberg-Marquardt; the points are eliminated by the Schur complement.
+//!    Levenberg-Marquardt; the points are eliminated by the Schur complement. Points that do not
+//!    fit the refined motion are dropped and the refinement repeated until the set is stable.
 //! 4. Covariance of the motion: `σ² (Jᵀ J)⁻¹` restricted to the motion, i.e. the inverse of the
 //!    Schur complement `S = H_mm - Σ H_mp H_pp⁻¹ H_pm` at the optimum, scaled up by the a-posteriori
 //!    variance factor when the residuals show more noise than `pixel_sigma` says.
@@ -213,6 +214,8 @@ struct Refined {
     t: Vector3<f64>,
     rss: f64,
     schur: Matrix6<f64>,
+    /// Each point's squared residual (both frames, px²) at the optimum.
+    point_rss: Vec<f64>,
 }
 
 /// Levenberg-Marquardt on the motion and the points (in frame b); returns the motion, the residual
@@ -338,11 +341,19 @@ fn refine(
     }
     let b = blocks(&r, &t, &x)?;
     let (s, _, _) = schur(&b, 0.0)?;
+    let point_rss = (0..n)
+        .map(|i| {
+            let pa = cam.project(&(r * x[i] + t))?;
+            let pb = cam.project(&x[i])?;
+            Some(residual(&oa[i], &pa).norm_squared() + residual(&ob[i], &pb).norm_squared())
+        })
+        .collect::<Option<Vec<f64>>>()?;
     Some(Refined {
         r,
         t,
         rss: c,
         schur: s,
+        point_rss,
     })
 }
 
@@ -456,10 +467,14 @@ pub fn estimate_motion(
             "degenerate geometry: every sample of three points was (nearly) collinear".into(),
         ));
     };
-    // Refine, re-classify with the refined motion, refine again.
+    // Refine, then re-classify: a point must agree in 3D under the refined motion (Mahalanobis) and,
+    // if it took part in the refinement, fit it: its residual at the optimum, with the point
+    // re-estimated, is χ² with 3 degrees of freedom in units of σ². Repeat until the set is stable.
+    let sigma2 = p.pixel_sigma * p.pixel_sigma;
     let mut refined = None;
-    for _round in 0..2 {
+    for _round in 0..4 {
         if inl.len() < p.min_points {
+            refined = None;
             break;
         }
         let xb: Vec<Vector3<f64>> = inl.iter().map(|&k| pb[k]).collect();
@@ -470,8 +485,13 @@ pub fn estimate_motion(
         };
         r = rf.r;
         t = rf.t;
+        let mut fit = vec![true; nv];
+        for (&k, &e2) in inl.iter().zip(&rf.point_rss) {
+            fit[k] = e2 <= thr2 * sigma2;
+        }
+        let (agree, _) = classify(&r, &t, &pa, &pb, &ca, &cb, thr2);
+        let new_inl: Vec<usize> = agree.into_iter().filter(|&k| fit[k]).collect();
         refined = Some((inl.clone(), rf));
-        let (new_inl, _) = classify(&r, &t, &pa, &pb, &ca, &cb, thr2);
         if new_inl == inl {
             break;
         }
@@ -490,7 +510,6 @@ pub fn estimate_motion(
         ));
     };
     let ni = inl.len();
-    let sigma2 = p.pixel_sigma * p.pixel_sigma;
     let dof = (3 * ni).saturating_sub(6).max(1) as f64;
     let s2 = rf.rss / (sigma2 * dof);
     let Some(info_inv) = rf.schur.try_inverse() else {
