@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.stats import chi2
 
 from solero import InputError, _core
 from solero import fusion as F
@@ -119,71 +118,17 @@ def test_the_batch_run_equals_the_online_filter(step_log):
     assert len(accel["t"]) == len(step_log.imu.t) and accel["dim"][0] == 3
 
 
-def _simulate_model(params, seed, duration=30.0):
-    """Truth and measurements drawn from the filter's own model (Gauss-Markov processes and white
-    sensor noise), for a consistency check of the implementation."""
-    rng = np.random.default_rng(seed)
-    p = params.to_dict()
-    x0, P0 = F.initial_state(params=params)
-    ref = ReferenceEKF(0.0, x0, P0, params)  # its model functions, not its filter
-    x = x0 + rng.normal(0, 1, 30) * np.sqrt(np.diag(P0))
-    x[24:30] = x[[0, 1, 2, 6, 7, 8]]
-    out = []
-    dt = 0.01
-    for k in range(1, int(duration / dt) + 1):
-        ref.ekf.x = x.reshape(30, 1)
-        ref.t = (k - 1) * dt
-        ref.predict_to(k * dt)  # sets F, Q and the mean prediction
-        q = np.diag(ref.ekf.Q)
-        x = ref.x + rng.normal(0, 1, 30) * np.sqrt(q)
-        att, w = x[6:9], x[9:12]
-        from solero.reference.filterpy_ekf import euler_rates, rotate_back
-
-        gyro = w + x[15:18] + np.array([0, 0, x[21] * w[2]]) + rng.normal(0, p["gyro_sigma"], 3)
-        accel = rotate_back(att, x[12:15] + np.array([0, 0, p["gravity"]]))[0] + x[18:21]
-        accel = accel + rng.normal(0, p["accel_sigma"], 3)
-        row = {"t": k * dt, "x": x.copy(), "imu": (gyro, accel)}
-        if k % 2 == 0:
-            row["incl"] = att[:2] + rng.normal(0, p["inclinometer_sigma"], 2)
-        if k % 10 == 0:
-            vb = rotate_back(att, x[3:6])[0]
-            sv = np.sqrt(p["odometry_sigma"] ** 2 + p["odometry_accel_gain"] * np.linalg.norm(x[12:15]))
-            sy = np.sqrt(p["odometry_yaw_sigma"] ** 2 + p["odometry_yaw_gain"] * np.linalg.norm(w))
-            v = np.array([(1 + x[22]) * vb[0], vb[1], (1 + x[23]) * vb[2]]) + rng.normal(0, sv, 3)
-            row["odo"] = (v, (euler_rates(att) @ w)[2] + rng.normal(0, sy))
-        out.append(row)
-    return x0, P0, out
-
-
 def test_nees_is_inside_its_95_percent_bounds_on_the_models_own_monte_carlo():
-    """20 runs of 30 s drawn from the model itself: the time-averaged NEES of position, velocity and
+    """20 runs of 30 s drawn from the model itself: the run-averaged NEES of position, velocity and
     attitude (9 dof) stays inside the two-sided 95% chi-square bounds of the 20-run average at
     least 90% of the time (a wrong Jacobian, discretisation or information update fails this)."""
     params = F.FilterParams(rate_sigma=0.2, acceleration_sigma=0.2, gyro_bias_sigma=0.005, accel_bias_sigma=0.05)
-    runs = 20
-    nees = []
-    for seed in range(runs):
-        x0, P0, rows = _simulate_model(params, seed)
-        f = F.RoverFilter(0.0, x0, P0, params)
-        series = []
-        for r in rows:
-            f.update_imu(r["t"], *r["imu"])
-            if "incl" in r:
-                f.update_inclinometer(r["t"], *r["incl"])
-            if "odo" in r:
-                f.update_odometry(r["t"], *r["odo"])
-            if len(series) < len(rows) and round(r["t"] * 100) % 10 == 0:
-                e = f.x[:9] - r["x"][:9]
-                e[8] = (e[8] + np.pi) % (2 * np.pi) - np.pi
-                series.append(float(e @ np.linalg.solve(f.P[:9, :9], e)))
-        nees.append(series)
-    avg = np.mean(nees, axis=0)
-    lo, hi = chi2.ppf(0.025, runs * 9) / runs, chi2.ppf(0.975, runs * 9) / runs
-    inside = float(np.mean((avg >= lo) & (avg <= hi)))
+    mc = F.model_monte_carlo(params, runs=20, duration=30.0)
     print(
-        f"\nNEES (9 dof, {runs} runs): mean {avg.mean():.2f}, bounds [{lo:.2f}, {hi:.2f}], inside {inside:.0%} of the time"
+        f"\nNEES (9 dof, {mc['runs']} runs): mean {mc['nees'].mean():.2f}, bounds [{mc['lo']:.2f}, {mc['hi']:.2f}], "
+        f"inside {mc['inside']:.0%} of the time"
     )
-    assert inside >= 0.9
+    assert mc["inside"] >= 0.9
 
 
 @pytest.mark.parametrize(

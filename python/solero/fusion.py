@@ -69,9 +69,11 @@ __all__ = [
     "RoverFilter",
     "imu_point_to_o",
     "initial_state",
+    "model_monte_carlo",
     "odometry_measurements",
     "params_for",
     "run",
+    "vme_measurements",
 ]
 
 InformationFilter = _core.InformationFilter
@@ -219,6 +221,56 @@ class FusionResult:
             raise InputError(f"name: expected one of {DIAGNOSTIC_SENSORS}, got {name!r}")
         keep = self.diagnostics["sensor"] == name
         return {k: v[keep] for k, v in self.diagnostics.items()}
+
+
+def vme_measurements(estimates: Sequence, camera: object) -> dict[str, np.ndarray]:
+    """VME's motions as :func:`run` takes them: each estimate's ``cam_prev_from_cam_curr`` carried
+    to the body (``body_prev_from_body_curr = B M B^-1``, ``B = camera.body_from_left``) with its
+    covariance transformed to first order, and the images the filter must clone without a motion
+    (the first, and wherever VME restarted its reference).
+
+    Args:
+        estimates: :class:`solero.vision.MotionEstimate` objects in time order (e.g.
+            ``solero.vision.run(log).estimates``); those with ``ok = False`` carry no motion.
+        camera: a :class:`solero.vision.StereoCamera` with ``body_from_left``.
+    """
+    from .vision import StereoCamera, _matrix_from_pose
+
+    if not isinstance(camera, StereoCamera) or camera.body_from_left is None:
+        raise InputError("camera: expected a solero.vision.StereoCamera with body_from_left")
+    b = _matrix_from_pose(camera.body_from_left, "camera.body_from_left")
+    rb, pb = b[:3, :3], b[:3, 3]
+    b_inv = np.linalg.inv(b)
+    t0, t1, tr, rv, cov = [], [], [], [], []
+    for e in estimates:
+        if not getattr(e, "ok", False):
+            continue
+        m = b @ e.matrix @ b_inv
+        rot = m[:3, :3]
+        r = _core.rotation_matrix_to_quat(np.ascontiguousarray(rot[None]))[0]
+        angle = 2 * np.arctan2(np.linalg.norm(r[1:]), r[0])
+        axis = r[1:] / np.linalg.norm(r[1:]) if np.linalg.norm(r[1:]) > 1e-15 else np.zeros(3)
+        arm = rot @ pb
+        skew = np.array([[0, -arm[2], arm[1]], [arm[2], 0, -arm[0]], [-arm[1], arm[0], 0]])
+        jac = np.zeros((6, 6))
+        jac[:3, :3] = rb
+        jac[:3, 3:] = skew @ rb
+        jac[3:, 3:] = rb
+        t0.append(e.t0)
+        t1.append(e.t1)
+        tr.append(m[:3, 3])
+        rv.append(angle * axis)
+        cov.append(jac @ e.covariance @ jac.T)
+    ends = set(t1)
+    images = sorted({t for t in t0 if t not in ends})
+    return {
+        "t0": np.array(t0, dtype=float),
+        "t1": np.array(t1, dtype=float),
+        "translation": np.array(tr, dtype=float).reshape(-1, 3),
+        "rotation": np.array(rv, dtype=float).reshape(-1, 3),
+        "cov": np.array(cov, dtype=float).reshape(-1, 6, 6),
+        "images": np.array(images, dtype=float),
+    }
 
 
 def _snap(times: np.ndarray, imu_t: np.ndarray) -> np.ndarray:
@@ -389,3 +441,48 @@ def run(
         "dim": out["diag_dim"],
     }
     return FusionResult(traj, x, np.sqrt(out["var"]), out["pose_cov"], diagnostics, int(out["vme_unmatched"]))
+
+
+def model_monte_carlo(params: _core.FilterParams, runs: int = 20, duration: float = 30.0, seed: int = 0) -> dict:
+    """The filter's consistency on data drawn from its own model (``runs`` runs of ``duration`` s,
+    IMU 100 Hz, inclinometer 50 Hz, odometry 10 Hz; :func:`solero.reference.filterpy_ekf.simulate_model`):
+    the NEES of position, velocity and attitude (9 dof) every 0.1 s, averaged over the runs, against
+    the two-sided 95% chi-square bounds of that average.
+
+    Returns:
+        ``t``, ``nees`` (run-averaged), ``lo``, ``hi``, ``inside`` (fraction of times within the
+        bounds), ``runs``.
+    """
+    from scipy.stats import chi2
+
+    from .reference.filterpy_ekf import simulate_model
+
+    if not (isinstance(runs, int) and runs >= 1):
+        raise InputError(f"runs: expected an integer >= 1, got {runs!r}")
+    series, times = [], []
+    for k in range(runs):
+        x0, P0, rows = simulate_model(params, seed + k, duration)
+        f = RoverFilter(0.0, x0, P0, params)
+        nees, ts = [], []
+        for r in rows:
+            f.update_imu(r["t"], *r["imu"])
+            if "incl" in r:
+                f.update_inclinometer(r["t"], *r["incl"])
+            if "odo" in r:
+                f.update_odometry(r["t"], *r["odo"])
+                e = f.x[:9] - r["x"][:9]
+                e[8] = (e[8] + np.pi) % (2 * np.pi) - np.pi
+                nees.append(float(e @ np.linalg.solve(f.P[:9, :9], e)))
+                ts.append(r["t"])
+        series.append(nees)
+        times = ts
+    avg = np.mean(series, axis=0)
+    lo, hi = chi2.ppf(0.025, runs * 9) / runs, chi2.ppf(0.975, runs * 9) / runs
+    return {
+        "t": np.asarray(times),
+        "nees": avg,
+        "lo": float(lo),
+        "hi": float(hi),
+        "inside": float(np.mean((avg >= lo) & (avg <= hi))),
+        "runs": runs,
+    }

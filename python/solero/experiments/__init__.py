@@ -130,6 +130,7 @@ EXPERIMENT_MODULES: tuple[str, ...] = (
     "solero.experiments.rover",
     "solero.experiments.odometry",
     "solero.experiments.vision",
+    "solero.experiments.fusion",
 )
 
 
@@ -234,6 +235,12 @@ PAPER_CLAIMS: tuple[Claim, ...] = (
         "With fewer than thirty features matched over three images VME is bad and uncertain; the filter "
         "gives it little weight and still estimates well.",
         "fusion_vme",
+    ),
+    Claim(
+        "S5.consistency",
+        "Sect. 5 (issue #7)",
+        "The filter is consistent: NEES inside its 95% chi-square bounds at least 90% of the time in Monte Carlo runs.",
+        "fusion_consistency",
     ),
     Claim(
         "S5.final_error",

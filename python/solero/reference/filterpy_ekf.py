@@ -14,7 +14,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from .. import _core
 from ..errors import InputError
 
-__all__ = ["ReferenceEKF"]
+__all__ = ["ReferenceEKF", "simulate_model"]
 
 N = 30
 P_, V_, ATT, W, A, BG, BA, SGZ, SOX, SOZ, CP, CATT = 0, 3, 6, 9, 12, 15, 18, 21, 22, 23, 24, 27
@@ -296,3 +296,41 @@ class ReferenceEKF:
         H[:, P_ : P_ + 3] = np.eye(3)
         H[:, ATT : ATT + 3] = -jrl
         return self._update(t, position, x[P_ : P_ + 3] - rl, H, np.asarray(cov), self.p["gate_position"])
+
+
+def simulate_model(params: _core.FilterParams, seed: int, duration: float = 30.0) -> tuple:
+    """Truth and measurements drawn from the filter's own model (Gauss-Markov processes and white
+    sensor noise; IMU at 100 Hz, inclinometer 50 Hz, odometry 10 Hz), for a consistency check of
+    an implementation. Returns ``x0, P0, rows`` (one dict per IMU time: ``t``, true ``x``, ``imu``,
+    and ``incl``/``odo`` where present)."""
+    from ..fusion import initial_state
+
+    rng = np.random.default_rng(seed)
+    p = params.to_dict()
+    x0, P0 = initial_state(params=params)
+    ref = ReferenceEKF(0.0, x0, P0, params)  # its model functions, not its filter
+    x = x0 + rng.normal(0, 1, 30) * np.sqrt(np.diag(P0))
+    x[24:30] = x[[0, 1, 2, 6, 7, 8]]
+    out = []
+    dt = 0.01
+    for k in range(1, int(duration / dt) + 1):
+        ref.ekf.x = x.reshape(30, 1)
+        ref.t = (k - 1) * dt
+        ref.predict_to(k * dt)  # sets F, Q and the mean prediction
+        q = np.diag(ref.ekf.Q)
+        x = ref.x + rng.normal(0, 1, 30) * np.sqrt(q)
+        att, w = x[6:9], x[9:12]
+        gyro = w + x[15:18] + np.array([0, 0, x[21] * w[2]]) + rng.normal(0, p["gyro_sigma"], 3)
+        accel = rotate_back(att, x[12:15] + np.array([0, 0, p["gravity"]]))[0] + x[18:21]
+        accel = accel + rng.normal(0, p["accel_sigma"], 3)
+        row = {"t": k * dt, "x": x.copy(), "imu": (gyro, accel)}
+        if k % 2 == 0:
+            row["incl"] = att[:2] + rng.normal(0, p["inclinometer_sigma"], 2)
+        if k % 10 == 0:
+            vb = rotate_back(att, x[3:6])[0]
+            sv = np.sqrt(p["odometry_sigma"] ** 2 + p["odometry_accel_gain"] * np.linalg.norm(x[12:15]))
+            sy = np.sqrt(p["odometry_yaw_sigma"] ** 2 + p["odometry_yaw_gain"] * np.linalg.norm(w))
+            v = np.array([(1 + x[22]) * vb[0], vb[1], (1 + x[23]) * vb[2]]) + rng.normal(0, sv, 3)
+            row["odo"] = (v, (euler_rates(att) @ w)[2] + rng.normal(0, sy))
+        out.append(row)
+    return x0, P0, out
