@@ -33,6 +33,44 @@ pub struct UpdateReport {
 pub struct InformationFilter {
     x: DVector<f64>,
     info: DMatrix<f64>,
+    /// The Cholesky factor of `info`, kept between calls (every operation needs it).
+    factor: Cholesky<f64, Dyn>,
+}
+
+/// `F P F^T` for a sparse `F` (the prediction Jacobians are the identity plus a few couplings):
+/// the nonzeros of each row of `F` are gathered once, and each product costs `nnz * n`.
+fn sandwich(f: &DMatrix<f64>, p: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = f.nrows();
+    let rows: Vec<Vec<(usize, f64)>> = (0..n)
+        .map(|i| {
+            (0..f.ncols())
+                .filter_map(|j| {
+                    let v = f[(i, j)];
+                    (v != 0.0).then_some((j, v))
+                })
+                .collect()
+        })
+        .collect();
+    // A = F P  (n x n), then F A^T = F P^T F^T = F P F^T (P symmetric)
+    let mut a = DMatrix::<f64>::zeros(n, p.ncols());
+    for (i, row) in rows.iter().enumerate() {
+        for &(j, v) in row {
+            for c in 0..p.ncols() {
+                a[(i, c)] += v * p[(j, c)];
+            }
+        }
+    }
+    let mut out = DMatrix::<f64>::zeros(n, n);
+    for c in 0..n {
+        for (i, row) in rows.iter().enumerate() {
+            let mut acc = 0.0;
+            for &(j, v) in row {
+                acc += v * a[(c, j)];
+            }
+            out[(c, i)] = acc;
+        }
+    }
+    out
 }
 
 fn symmetrise(m: &DMatrix<f64>) -> DMatrix<f64> {
@@ -61,7 +99,12 @@ impl InformationFilter {
             return Err(FusionError::NonFinite { what: "x0".into() });
         }
         let info = symmetrise(&chol(p0, "p0")?.inverse());
-        Ok(InformationFilter { x: x0, info })
+        let factor = chol(&info, "information matrix")?;
+        Ok(InformationFilter {
+            x: x0,
+            info,
+            factor,
+        })
     }
 
     /// The mean.
@@ -81,9 +124,30 @@ impl InformationFilter {
 
     /// The covariance `P = Y^-1`.
     pub fn covariance(&self) -> Result<DMatrix<f64>, FusionError> {
-        Ok(symmetrise(
-            &chol(&self.info, "information matrix")?.inverse(),
-        ))
+        Ok(symmetrise(&self.factor.inverse()))
+    }
+
+    /// The variances, the diagonal of `P = Y^-1` (cheaper than the whole covariance: `n` solves).
+    pub fn variances(&self) -> DVector<f64> {
+        let n = self.x.len();
+        DVector::from_fn(n, |i, _| {
+            let mut e = DVector::zeros(n);
+            e[i] = 1.0;
+            self.factor.solve(&e)[i]
+        })
+    }
+
+    /// A block of the covariance: rows and columns `idx`.
+    pub fn covariance_block(&self, idx: &[usize]) -> DMatrix<f64> {
+        let n = self.x.len();
+        let mut e = DMatrix::zeros(n, idx.len());
+        for (c, &i) in idx.iter().enumerate() {
+            e[(i, c)] = 1.0;
+        }
+        let cols = self.factor.solve(&e);
+        symmetrise(&DMatrix::from_fn(idx.len(), idx.len(), |r, c| {
+            cols[(idx[r], c)]
+        }))
     }
 
     /// Prediction: `x+ = f(x)` (given as `x_pred`) with Jacobian `F` and process noise `Q`.
@@ -109,8 +173,10 @@ impl InformationFilter {
             });
         }
         let p = self.covariance()?;
-        let p_pred = symmetrise(&(f * p * f.transpose() + q));
-        self.info = symmetrise(&chol(&p_pred, "predicted covariance")?.inverse());
+        let p_pred = symmetrise(&(sandwich(f, &p) + q));
+        let info = symmetrise(&chol(&p_pred, "predicted covariance")?.inverse());
+        self.factor = chol(&info, "predicted information matrix")?;
+        self.info = info;
         self.x = x_pred;
         Ok(())
     }
@@ -144,8 +210,9 @@ impl InformationFilter {
             });
         }
         let nu = model.residual(z, &model.h(&self.x));
-        let p = self.covariance()?;
-        let s = symmetrise(&(&h * &p * h.transpose() + &r));
+        // H P H^T with P = Y^-1 through the kept factor (no inverse)
+        let ph = self.factor.solve(&h.transpose());
+        let s = symmetrise(&(&h * ph + &r));
         let s_chol = chol(&s, "innovation covariance")?;
         let nis = (nu.transpose() * s_chol.solve(&nu))[(0, 0)];
         if let Some(g) = gate {
@@ -160,8 +227,11 @@ impl InformationFilter {
         let r_inv = chol(&r, "measurement noise")?.inverse();
         let ht_rinv = h.transpose() * &r_inv;
         // Y+ = Y + H^T R^-1 H ;  x+ = x + (Y+)^-1 H^T R^-1 nu
-        self.info = symmetrise(&(&self.info + &ht_rinv * &h));
-        let dx = chol(&self.info, "updated information matrix")?.solve(&(&ht_rinv * &nu));
+        let info = symmetrise(&(&self.info + &ht_rinv * &h));
+        let factor = chol(&info, "updated information matrix")?;
+        let dx = factor.solve(&(&ht_rinv * &nu));
+        self.info = info;
+        self.factor = factor;
         self.x += dx;
         Ok(UpdateReport {
             innovation: nu,
