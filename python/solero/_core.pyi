@@ -189,6 +189,8 @@ def odometry_run(
     ground_change_rad2_per_m: float = 3.0,
     rolling_noise: float = 0.01,
     max_contact_angle_rad: float = 0.9,
+    ground_memory_m: float = 0.0,
+    link_rotation_noise_rad: float = 1.7e-3,
 ) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.bool_]]:
     """3D-Odometry (``method="3d"``) or the standard method over ``N`` cycles: ``t (N,)`` s,
     ``wheel_angle (N, 6)``, ``bogie (N, 2)``, ``fork (N,)``, ``steering (N, 2)``, ``roll (N,)``, ``pitch (N,)`` rad;
@@ -224,6 +226,8 @@ class Odometry:
         ground_change_rad2_per_m: float = 3.0,
         rolling_noise: float = 0.01,
         max_contact_angle_rad: float = 0.9,
+        ground_memory_m: float = 0.0,
+        link_rotation_noise_rad: float = 1.7e-3,
     ) -> None: ...
     def update(
         self,

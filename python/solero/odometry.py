@@ -76,6 +76,8 @@ def run_with_contacts(
     ground_change_rad2_per_m: float = 3.0,
     rolling_noise: float = 0.01,
     max_contact_angle_rad: float = 0.9,
+    ground_memory_m: float = 0.0,
+    link_rotation_noise_rad: float = 1.7e-3,
 ) -> OdometryResult:
     """Odometry over a whole log, in one call into Rust.
 
@@ -93,6 +95,10 @@ def run_with_contacts(
         ground_change_rad2_per_m: variance growth of the ground direction under a wheel with travel.
         rolling_noise: standard deviation of a rolling distance, as a fraction of it.
         max_contact_angle_rad: kinematic solutions steeper than this are taken as slip.
+        ground_memory_m: travel over which the ground direction under a wheel relaxes toward the
+            body's (0: off); strong kinematic measurements at edges override it.
+        link_rotation_noise_rad: standard deviation of a bogie link's measured rotation over one
+            step (default: the simulator's 12-bit bogie sensors and inclinometer, both ends).
 
     Raises:
         InputError: an unknown method, missing streams, mismatched lengths, non-finite readings,
@@ -135,6 +141,8 @@ def run_with_contacts(
         float(ground_change_rad2_per_m),
         float(rolling_noise),
         float(max_contact_angle_rad),
+        float(ground_memory_m),
+        float(link_rotation_noise_rad),
     )
     traj = Trajectory(t, out["poses"], name=f"odometry ({method})")
     return OdometryResult(traj, out["contact_angle"], out["contact_updated"])

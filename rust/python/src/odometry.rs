@@ -22,6 +22,8 @@ fn settings(
     ground_change_rad2_per_m: f64,
     rolling_noise: f64,
     max_contact_angle_rad: f64,
+    ground_memory_m: f64,
+    link_rotation_noise_rad: f64,
 ) -> PyResult<OdometrySettings> {
     let s = OdometrySettings {
         method: Method::parse(method).or_input_error(py)?,
@@ -31,6 +33,8 @@ fn settings(
         ground_change_rad2_per_m,
         rolling_noise,
         max_contact_angle_rad,
+        ground_memory_m,
+        link_rotation_noise_rad,
         heading_from_steering: false,
     };
     s.validate().or_input_error(py)?;
@@ -85,7 +89,7 @@ fn steps_to_dict<'py>(py: Python<'py>, steps: &[Step]) -> PyResult<Bound<'py, Py
 /// `roll (N,)`, `pitch (N,)`. Returns a dict of `poses (N, 7)`, `contact_angle (N, 6)`,
 /// `contact_updated (N, 6)`, `displacement (N, 3)` and `yaw_change (N,)`.
 #[pyfunction]
-#[pyo3(signature = (geometry, method, t, wheel_angle, bogie, fork, steering, roll, pitch, initial_pose=None, min_link_rotation_rad=2e-4, min_contact_motion_m=2e-4, min_step_m=4e-3, ground_change_rad2_per_m=3.0, rolling_noise=0.01, max_contact_angle_rad=0.9))]
+#[pyo3(signature = (geometry, method, t, wheel_angle, bogie, fork, steering, roll, pitch, initial_pose=None, min_link_rotation_rad=2e-4, min_contact_motion_m=2e-4, min_step_m=4e-3, ground_change_rad2_per_m=3.0, rolling_noise=0.01, max_contact_angle_rad=0.9, ground_memory_m=0.0, link_rotation_noise_rad=1.7e-3))]
 #[allow(clippy::too_many_arguments)]
 pub fn odometry_run<'py>(
     py: Python<'py>,
@@ -105,6 +109,8 @@ pub fn odometry_run<'py>(
     ground_change_rad2_per_m: f64,
     rolling_noise: f64,
     max_contact_angle_rad: f64,
+    ground_memory_m: f64,
+    link_rotation_noise_rad: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = settings(
         py,
@@ -115,6 +121,8 @@ pub fn odometry_run<'py>(
         ground_change_rad2_per_m,
         rolling_noise,
         max_contact_angle_rad,
+        ground_memory_m,
+        link_rotation_noise_rad,
     )?;
     let t = vector(t, "t")?;
     let w = rows::<6>(wheel_angle, "wheel_angle")?;
@@ -193,7 +201,7 @@ pub struct PyOdometry {
 #[pymethods]
 impl PyOdometry {
     #[new]
-    #[pyo3(signature = (geometry, method="3d", initial_pose=None, min_link_rotation_rad=2e-4, min_contact_motion_m=2e-4, min_step_m=4e-3, ground_change_rad2_per_m=3.0, rolling_noise=0.01, max_contact_angle_rad=0.9))]
+    #[pyo3(signature = (geometry, method="3d", initial_pose=None, min_link_rotation_rad=2e-4, min_contact_motion_m=2e-4, min_step_m=4e-3, ground_change_rad2_per_m=3.0, rolling_noise=0.01, max_contact_angle_rad=0.9, ground_memory_m=0.0, link_rotation_noise_rad=1.7e-3))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -206,6 +214,8 @@ impl PyOdometry {
         ground_change_rad2_per_m: f64,
         rolling_noise: f64,
         max_contact_angle_rad: f64,
+        ground_memory_m: f64,
+        link_rotation_noise_rad: f64,
     ) -> PyResult<Self> {
         let s = settings(
             py,
@@ -216,6 +226,8 @@ impl PyOdometry {
             ground_change_rad2_per_m,
             rolling_noise,
             max_contact_angle_rad,
+            ground_memory_m,
+            link_rotation_noise_rad,
         )?;
         let inner =
             Odometry::new(geometry.inner.clone(), s, initial(initial_pose)?).or_input_error(py)?;

@@ -67,6 +67,17 @@ pub struct OdometrySettings {
     /// Largest ground direction relative to a bogie link that a kinematic solution may report
     /// (steeper solutions are taken as slip and ignored), rad.
     pub max_contact_angle_rad: f64,
+    /// Travel over which the ground direction under a wheel relaxes toward the body's (the
+    /// standard method's assumption that the rover moves along its own x axis), m; 0 turns it off.
+    /// Kinematic measurements at edges are strong and override it; on smooth ground it keeps the
+    /// angle sensors' noise from accumulating into height.
+    pub ground_memory_m: f64,
+    /// Standard deviation of a bogie link's measured rotation over one step (bogie angle sensor and
+    /// inclinometer noise, both ends of the step), rad. A rotation within a few of these is noise:
+    /// the kinematic direction it implies is weighted accordingly (on smooth ground that direction
+    /// comes from the wheels' tiny rolling differences divided by the rotation, and quantised
+    /// encoders with noisy angles would otherwise drive the height).
+    pub link_rotation_noise_rad: f64,
     /// Heading change from the steered front and rear wheels instead of the bogies' difference.
     pub heading_from_steering: bool,
 }
@@ -81,6 +92,8 @@ impl Default for OdometrySettings {
             ground_change_rad2_per_m: 3.0,
             rolling_noise: 0.01,
             max_contact_angle_rad: 0.9,
+            ground_memory_m: 0.0,
+            link_rotation_noise_rad: 1.7e-3,
             heading_from_steering: false,
         }
     }
@@ -104,6 +117,20 @@ impl OdometrySettings {
                     got: v.to_string(),
                 });
             }
+        }
+        if !(self.link_rotation_noise_rad.is_finite() && self.link_rotation_noise_rad >= 0.0) {
+            return Err(OdometryError::InvalidSetting {
+                name: "link_rotation_noise_rad".into(),
+                expected: "a finite value >= 0".into(),
+                got: self.link_rotation_noise_rad.to_string(),
+            });
+        }
+        if !(self.ground_memory_m.is_finite() && self.ground_memory_m >= 0.0) {
+            return Err(OdometryError::InvalidSetting {
+                name: "ground_memory_m".into(),
+                expected: "a finite value >= 0 (0: off)".into(),
+                got: self.ground_memory_m.to_string(),
+            });
         }
         Ok(())
     }
@@ -180,6 +207,9 @@ pub struct Odometry {
     mid_from_o: [Vector3<f64>; 2],
     track: f64,
 }
+
+/// Floor of a rolling distance's standard deviation, m (about an encoder count).
+const ROLLING_FLOOR_M: f64 = 1e-5;
 
 fn rotation(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
     quat_from_euler_zyx(roll, pitch, yaw)
@@ -376,17 +406,29 @@ impl Odometry {
             // The link's elevation in the world (front up positive).
             let link_elevation = -(pitch_mid + q_mid);
             let travel = 0.5 * (d[rear].abs() + d[front].abs());
-            // Predict: the ground direction under each wheel changes as it travels (random walk).
+            // Predict: the ground direction under each wheel changes as it travels (random walk),
+            // relaxing toward the body's direction over `ground_memory_m` of travel.
+            let relax = if self.settings.ground_memory_m > 0.0 {
+                1.0 - (-travel / self.settings.ground_memory_m).exp()
+            } else {
+                0.0
+            };
             for wheel in [rear, front] {
                 self.ground_variance[wheel] += self.settings.ground_change_rad2_per_m * travel;
+                self.ground_elevation[wheel] += relax * (-pitch_mid - self.ground_elevation[wheel]);
             }
             // Measure: the kinematic solution, weighted by how well the link rotation conditions it.
             let (m, solved) = bogie_motion(d[rear], d[front], ll, d_beta, ll * eps_rot, 0.0);
             let k = (ll * d_beta).abs();
             if solved && k > 0.0 {
                 let mean = 0.5 * (d[rear].abs() + d[front].abs());
-                let sigma_d = self.settings.rolling_noise * mean + 1e-5;
-                let sigma_across = mean * sigma_d * std::f64::consts::SQRT_2 / k + 1e-5;
+                let sigma_d = self.settings.rolling_noise * mean + ROLLING_FLOOR_M;
+                let sigma_roll = mean * sigma_d * std::f64::consts::SQRT_2 / k;
+                // the across-link offset is (d_f^2 - d_r^2) / (2 ll dbeta): its relative error is
+                // that of the rotation
+                let offset = 0.5 * (d[front] * d[front] - d[rear] * d[rear]).abs() / k;
+                let sigma_rot = offset * ll * self.settings.link_rotation_noise_rad / k;
+                let sigma_across = sigma_roll.hypot(sigma_rot) + 1e-5;
                 let steepest = self.settings.max_contact_angle_rad;
                 for (wheel, dir, dw) in [
                     (rear, m.direction_rear(min_motion), d[rear]),
