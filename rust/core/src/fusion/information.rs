@@ -35,6 +35,8 @@ pub struct InformationFilter {
     info: DMatrix<f64>,
     /// The Cholesky factor of `info`, kept between calls (every operation needs it).
     factor: Cholesky<f64, Dyn>,
+    /// The covariance, computed at most once per state (an output and the next prediction share it).
+    cov: std::cell::OnceCell<DMatrix<f64>>,
 }
 
 /// `F P F^T` for a sparse `F` (the prediction Jacobians are the identity plus a few couplings):
@@ -104,6 +106,7 @@ impl InformationFilter {
             x: x0,
             info,
             factor,
+            cov: std::cell::OnceCell::new(),
         })
     }
 
@@ -124,7 +127,10 @@ impl InformationFilter {
 
     /// The covariance `P = Y^-1`.
     pub fn covariance(&self) -> Result<DMatrix<f64>, FusionError> {
-        Ok(symmetrise(&self.factor.inverse()))
+        Ok(self
+            .cov
+            .get_or_init(|| symmetrise(&self.factor.inverse()))
+            .clone())
     }
 
     /// The variances, the diagonal of `P = Y^-1` (cheaper than the whole covariance: `n` solves).
@@ -178,6 +184,8 @@ impl InformationFilter {
         self.factor = chol(&info, "predicted information matrix")?;
         self.info = info;
         self.x = x_pred;
+        // the predicted covariance is known: keep it (symmetrised, as the inverse would be)
+        self.cov = std::cell::OnceCell::from(p_pred);
         Ok(())
     }
 
@@ -232,6 +240,7 @@ impl InformationFilter {
         let dx = factor.solve(&(&ht_rinv * &nu));
         self.info = info;
         self.factor = factor;
+        self.cov = std::cell::OnceCell::new();
         self.x += dx;
         Ok(UpdateReport {
             innovation: nu,
