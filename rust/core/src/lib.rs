@@ -10,6 +10,7 @@
 //! - [`evaluate`]: trajectory evaluation as the paper reports it (error at the goal) and as the field
 //!   reports it (ATE/RPE as evo defines them, KITTI-style segment drift).
 //! - [`rover`]: constants shared by every array with a wheel axis.
+//! - [`traction`]: the quasi-static chassis model and the slip-minimising torque optimiser (Sect. 4).
 //!
 //! Conventions: SI units, radians, f64 throughout. World frame x forward (initial heading), y left,
 //! z up; body frame x forward, y left, z up with its origin at the rover centre O.
@@ -19,5 +20,6 @@ pub mod fusion;
 pub mod geometry;
 pub mod odometry;
 pub mod rover;
+pub mod traction;
 
 pub use geometry::{GeometryError, Pose};
