@@ -10,7 +10,7 @@ y left, z up at the rover centre O. Poses are rows ``x y z qw qx qy qz``.
 
 from __future__ import annotations
 
-from . import _core, evaluate, odometry
+from . import _core, evaluate, odometry, traction
 from .errors import FileFormatError, InputError, SoleroError
 from .log import SCHEMA_VERSION, SensorLog
 from .trajectory import Trajectory
@@ -33,4 +33,5 @@ __all__ = [
     "__version__",
     "evaluate",
     "odometry",
+    "traction",
 ]

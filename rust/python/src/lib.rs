@@ -10,6 +10,7 @@ mod fusion;
 mod geometry;
 mod odometry;
 mod rover;
+mod traction;
 
 use pyo3::prelude::*;
 
@@ -36,5 +37,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(evaluate::segment_drift, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::interpolate_poses, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate::goal_error, m)?)?;
+    // traction (Sect. 4)
+    m.add_class::<traction::PyTorqueOptimizer>()?;
     Ok(())
 }

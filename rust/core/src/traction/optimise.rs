@@ -28,6 +28,7 @@ use super::model::{quasi_static_model, PartMasses, QuasiStaticModel, TractionSta
 use super::TractionError;
 use crate::rover::{RoverGeometry, N_WHEELS, WHEEL_NAMES};
 use clarabel::algebra::CscMatrix;
+use nalgebra::{DMatrix, DVector};
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
@@ -54,7 +55,7 @@ impl Default for OptimiserSettings {
         OptimiserSettings {
             variant: Variant::Paper,
             max_lp_solves: 30,
-            tolerance: 1e-10,
+            tolerance: 1e-8,
             normal_cap: 5.0,
             warm_start: true,
         }
@@ -142,6 +143,25 @@ impl TorqueSolution {
     }
 }
 
+/// A clarabel solver kept between LPs of the same size: only `A` and `b` change, so the set-up
+/// (allocation, symbolic factorisation) is paid once.
+#[derive(Default)]
+struct SolverCache {
+    solver: Option<(usize, usize, DefaultSolver<f64>)>,
+}
+
+impl Clone for SolverCache {
+    fn clone(&self) -> Self {
+        SolverCache::default()
+    }
+}
+
+impl std::fmt::Debug for SolverCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SolverCache({})", self.solver.is_some())
+    }
+}
+
 /// The optimiser: geometry, masses and settings, and the last optimum for the warm start.
 #[derive(Debug, Clone)]
 pub struct TorqueOptimiser {
@@ -150,14 +170,20 @@ pub struct TorqueOptimiser {
     settings: OptimiserSettings,
     last_ratio: Option<f64>,
     last_normal: Option<[f64; N_WHEELS]>,
+    cache: SolverCache,
 }
 
-/// One LP of the iteration: minimise z over (U, z).
+/// The LPs of the iteration, in the null space of the equilibrium: `U = U_p + Z y`, so that each LP
+/// has only `dim(null M) + 1` variables (6 for the paper's model) and inequality rows.
 struct Lp<'a> {
     model: &'a QuasiStaticModel,
     in_contact: [bool; N_WHEELS],
     tau_max: f64,
     n_cap: f64,
+    /// A particular solution of the equalities.
+    up: DVector<f64>,
+    /// A basis of their null space (n x k).
+    basis: DMatrix<f64>,
 }
 
 enum LpOutcome {
@@ -166,7 +192,76 @@ enum LpOutcome {
     Failed(String),
 }
 
-impl Lp<'_> {
+impl<'a> Lp<'a> {
+    /// The equalities `M U = R` (without the rows of joints whose wheel is lifted) and `T = N = L = 0`
+    /// for the lifted wheels, reduced to their null space. `Err(true)`: they have no solution.
+    fn new(
+        model: &'a QuasiStaticModel,
+        in_contact: [bool; N_WHEELS],
+        tau_max: f64,
+        n_cap: f64,
+    ) -> Result<Self, bool> {
+        let v = model.variant;
+        let n = v.n_unknowns();
+        let lifted = |i: usize| !in_contact[i];
+        let mut rows: Vec<(DVector<f64>, f64)> = Vec::new();
+        for row in 0..model.m.nrows() {
+            // A joint whose wheel is off the ground rests on a stop or moves: its equation of
+            // virtual work does not hold (rows 12, 13: bogies; 14: fork).
+            let dropped = match row {
+                12 => lifted(1) || lifted(3),
+                13 => lifted(2) || lifted(4),
+                14 => lifted(0),
+                _ => false,
+            };
+            if !dropped {
+                rows.push((model.m.row(row).transpose(), model.r[row]));
+            }
+        }
+        for i in (0..N_WHEELS).filter(|i| lifted(*i)) {
+            let mut cols = vec![v.traction_col(i), v.normal_col(i)];
+            cols.extend(v.lateral_col(i));
+            for c in cols {
+                let mut e = DVector::zeros(n);
+                e[c] = 1.0;
+                rows.push((e, 0.0));
+            }
+        }
+        // Square the system with zero rows so that the SVD gives the whole of V.
+        let m_rows = rows.len().max(n);
+        let mut e = DMatrix::zeros(m_rows, n);
+        let mut b = DVector::zeros(m_rows);
+        for (k, (row, rhs)) in rows.iter().enumerate() {
+            e.row_mut(k).copy_from(&row.transpose());
+            b[k] = *rhs;
+        }
+        let svd = e.clone().svd(true, true);
+        let (Some(v_t), Some(_)) = (&svd.v_t, &svd.u) else {
+            return Err(false);
+        };
+        let smax = svd.singular_values.max();
+        let eps = 1e-10 * smax.max(1.0);
+        let up = svd.solve(&b, eps).map_err(|_| false)?;
+        if (&e * &up - &b).amax() > 1e-8 * model.weight_n.max(1.0) {
+            return Err(true);
+        }
+        let null: Vec<usize> = (0..n)
+            .filter(|k| svd.singular_values.get(*k).is_none_or(|s| *s <= eps))
+            .collect();
+        let mut basis = DMatrix::zeros(n, null.len());
+        for (j, k) in null.iter().enumerate() {
+            basis.column_mut(j).copy_from(&v_t.row(*k).transpose());
+        }
+        Ok(Lp {
+            model,
+            in_contact,
+            tau_max,
+            n_cap,
+            up,
+            basis,
+        })
+    }
+
     /// The tangential columns of wheel i.
     fn tangential(&self, i: usize) -> Vec<usize> {
         let v = self.model.variant;
@@ -178,100 +273,86 @@ impl Lp<'_> {
     }
 
     /// The LP at ratio `rho` with the epigraph variable scaled per wheel by `scale` (newtons: the
-    /// previous iterate's normal forces, which makes the iteration superlinear).
-    fn solve(&self, rho: f64, scale: &[f64; N_WHEELS]) -> LpOutcome {
+    /// previous iterate's normal forces, which makes the iteration superlinear):
+    /// minimise z s.t. `|T_k| - rho N_k <= z scale_k`, bounds on `N` and `tau`, over `(y, z)`.
+    fn solve(&self, rho: f64, scale: &[f64; N_WHEELS], cache: &mut SolverCache) -> LpOutcome {
         let v = self.model.variant;
-        let n = v.n_unknowns();
-        let nz = n; // index of z
-        let nvar = n + 1;
-        // Rows as (coefficients, b): equalities first (zero cone), then inequalities a x <= b.
-        let mut eq: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
-        let lifted = |i: usize| !self.in_contact[i];
-        for row in 0..self.model.m.nrows() {
-            // A joint whose wheel is off the ground rests on a stop or moves: its equation of
-            // virtual work does not hold (rows 12, 13: bogies; 14: fork).
-            let dropped = match row {
-                12 => lifted(1) || lifted(3),
-                13 => lifted(2) || lifted(4),
-                14 => lifted(0),
-                _ => false,
-            };
-            if dropped {
-                continue;
-            }
-            let coeffs: Vec<(usize, f64)> = (0..n)
-                .filter_map(|c| {
-                    let a = self.model.m[(row, c)];
-                    (a != 0.0).then_some((c, a))
-                })
-                .collect();
-            eq.push((coeffs, self.model.r[row]));
-        }
-        let mut ineq: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
-        for i in 0..N_WHEELS {
+        let k = self.basis.ncols();
+        let nvar = k + 1;
+        // Inequalities a . U + c z <= b, as (sparse a over U, c, b).
+        let mut ineq: Vec<(Vec<(usize, f64)>, f64, f64)> = Vec::new();
+        for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
             let ncol = v.normal_col(i);
-            if !self.in_contact[i] {
-                for c in self.tangential(i).into_iter().chain([ncol]) {
-                    eq.push((vec![(c, 1.0)], 0.0));
-                }
-                continue;
-            }
             for c in self.tangential(i) {
-                for s in [1.0, -1.0] {
-                    ineq.push((vec![(c, s), (ncol, -rho), (nz, -scale[i])], 0.0));
+                for sgn in [1.0, -1.0] {
+                    ineq.push((vec![(c, sgn), (ncol, -rho)], -scale[i], 0.0));
                 }
             }
-            ineq.push((vec![(ncol, -1.0)], 0.0));
-            ineq.push((vec![(ncol, 1.0)], self.n_cap));
+            ineq.push((vec![(ncol, -1.0)], 0.0, 0.0));
+            ineq.push((vec![(ncol, 1.0)], 0.0, self.n_cap));
         }
         for i in 0..N_WHEELS {
             let t = v.torque_col(i);
-            ineq.push((vec![(t, 1.0)], self.tau_max));
-            ineq.push((vec![(t, -1.0)], self.tau_max));
+            ineq.push((vec![(t, 1.0)], 0.0, self.tau_max));
+            ineq.push((vec![(t, -1.0)], 0.0, self.tau_max));
         }
-        let (n_eq, n_ineq) = (eq.len(), ineq.len());
-        let rows: Vec<_> = eq.into_iter().chain(ineq).collect();
-        // Column-compressed A.
-        let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nvar];
-        for (r, (coeffs, _)) in rows.iter().enumerate() {
-            for &(c, a) in coeffs {
-                cols[c].push((r, a));
+        // In y: (a Z) y + c z <= b - a U_p. Dense columns, then compressed.
+        let m = ineq.len();
+        let mut dense = DMatrix::zeros(m, nvar);
+        let mut b = vec![0.0; m];
+        for (r, (a, c, rhs)) in ineq.iter().enumerate() {
+            let mut off = 0.0;
+            for &(col, coef) in a {
+                off += coef * self.up[col];
+                for j in 0..k {
+                    dense[(r, j)] += coef * self.basis[(col, j)];
+                }
+            }
+            dense[(r, k)] = *c;
+            b[r] = rhs - off;
+        }
+        // Every entry stored (zeros too): the sparsity pattern stays fixed, so a cached solver
+        // takes new values in place.
+        let nzval: Vec<f64> = dense.as_slice().to_vec(); // column-major
+        let reuse = matches!(&cache.solver, Some((mm, nn, _)) if *mm == m && *nn == nvar);
+        if reuse {
+            if let Some((_, _, solver)) = cache.solver.as_mut() {
+                if solver.update_A(&nzval).is_err() || solver.update_b(&b).is_err() {
+                    cache.solver = None;
+                }
+            }
+        } else {
+            cache.solver = None;
+        }
+        if cache.solver.is_none() {
+            let colptr: Vec<usize> = (0..=nvar).map(|j| j * m).collect();
+            let rowval: Vec<usize> = (0..nvar).flat_map(|_| 0..m).collect();
+            let a = CscMatrix::new(m, nvar, colptr, rowval, nzval);
+            let p = CscMatrix::<f64>::zeros((nvar, nvar));
+            let mut q = vec![0.0; nvar];
+            q[k] = 1.0;
+            let cones = [SupportedConeT::NonnegativeConeT(m)];
+            let settings = match DefaultSettingsBuilder::default()
+                .verbose(false)
+                .tol_gap_abs(1e-9)
+                .tol_gap_rel(1e-9)
+                .tol_feas(1e-9)
+                .equilibrate_enable(false)
+                .presolve_enable(false)
+                .input_sparse_dropzeros(false)
+                .max_iter(100)
+                .build()
+            {
+                Ok(s) => s,
+                Err(e) => return LpOutcome::Failed(format!("solver settings: {e:?}")),
+            };
+            match DefaultSolver::new(&p, &q, &a, &b, &cones, settings) {
+                Ok(s) => cache.solver = Some((m, nvar, s)),
+                Err(e) => return LpOutcome::Failed(format!("solver set-up: {e:?}")),
             }
         }
-        let mut colptr = Vec::with_capacity(nvar + 1);
-        let mut rowval = Vec::new();
-        let mut nzval = Vec::new();
-        colptr.push(0);
-        for col in &cols {
-            for &(r, a) in col {
-                rowval.push(r);
-                nzval.push(a);
-            }
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(rows.len(), nvar, colptr, rowval, nzval);
-        let b: Vec<f64> = rows.iter().map(|(_, b)| *b).collect();
-        let p = CscMatrix::<f64>::zeros((nvar, nvar));
-        let mut q = vec![0.0; nvar];
-        q[nz] = 1.0;
-        let cones = [
-            SupportedConeT::ZeroConeT(n_eq),
-            SupportedConeT::NonnegativeConeT(n_ineq),
-        ];
-        let settings = match DefaultSettingsBuilder::default()
-            .verbose(false)
-            .tol_gap_abs(1e-11)
-            .tol_gap_rel(1e-11)
-            .tol_feas(1e-11)
-            .max_iter(100)
-            .build()
-        {
-            Ok(s) => s,
-            Err(e) => return LpOutcome::Failed(format!("solver settings: {e:?}")),
-        };
-        let mut solver = match DefaultSolver::new(&p, &q, &a, &b, &cones, settings) {
-            Ok(s) => s,
-            Err(e) => return LpOutcome::Failed(format!("solver set-up: {e:?}")),
+        let Some((_, _, solver)) = cache.solver.as_mut() else {
+            return LpOutcome::Failed("no solver".into());
         };
         solver.solve();
         let sol = &solver.solution;
@@ -280,9 +361,11 @@ impl Lp<'_> {
                 if sol.x.iter().any(|x| !x.is_finite()) {
                     return LpOutcome::Failed("the LP solver returned non-finite values".into());
                 }
+                let y = DVector::from_column_slice(&sol.x[..k]);
+                let u = &self.up + &self.basis * y;
                 LpOutcome::Solved {
-                    u: sol.x[..n].to_vec(),
-                    z: sol.x[nz],
+                    u: u.iter().copied().collect(),
+                    z: sol.x[k],
                 }
             }
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
@@ -327,6 +410,7 @@ impl TorqueOptimiser {
             settings,
             last_ratio: None,
             last_normal: None,
+            cache: SolverCache::default(),
         })
     }
 
@@ -391,11 +475,21 @@ impl TorqueOptimiser {
                 start,
             ));
         }
-        let lp = Lp {
-            model: &model,
-            in_contact: state.in_contact,
-            tau_max: self.geometry.max_wheel_torque_nm,
-            n_cap: self.settings.normal_cap * weight,
+        let lp = match Lp::new(
+            &model,
+            state.in_contact,
+            self.geometry.max_wheel_torque_nm,
+            self.settings.normal_cap * weight,
+        ) {
+            Ok(lp) => lp,
+            Err(no_solution) => {
+                let (status, reason) = if no_solution {
+                    (Status::Infeasible, "the equilibrium equations have no solution for the wheels in contact")
+                } else {
+                    (Status::SolverFailed, "the SVD of the equilibrium equations failed")
+                };
+                return Ok(self.fallback(state, status, reason.into(), 0, start));
+            }
         };
         let tol = self.settings.tolerance;
         let mut rho = match (self.settings.warm_start, self.last_ratio) {
@@ -414,7 +508,7 @@ impl TorqueOptimiser {
         let mut converged = false;
         while solves < self.settings.max_lp_solves {
             solves += 1;
-            match lp.solve(rho, &scale) {
+            match lp.solve(rho, &scale, &mut self.cache) {
                 LpOutcome::Solved { u, z } => {
                     let achieved = lp.ratio(&u);
                     for (i, s) in scale.iter_mut().enumerate() {
@@ -568,16 +662,11 @@ mod tests {
         let sol = opt.solve(&s).unwrap();
         assert!(sol.ok(), "{}", sol.reason);
         let model = opt.model(&s).unwrap();
-        let lp = Lp {
-            model: &model,
-            in_contact: [true; 6],
-            tau_max: 0.754,
-            n_cap: 5.0 * model.weight_n,
-        };
+        let lp = Lp::new(&model, [true; 6], 0.754, 5.0 * model.weight_n).unwrap_or_else(|_| panic!("no LP"));
         let (mut lo, mut hi) = (0.0, 3.0);
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
-            match lp.solve(mid, &[1.0; 6]) {
+            match lp.solve(mid, &[1.0; 6], &mut SolverCache::default()) {
                 LpOutcome::Solved { z, .. } if z <= 1e-9 => hi = mid,
                 _ => lo = mid,
             }
@@ -618,6 +707,25 @@ mod tests {
         s.in_contact = [false; 6];
         let sol = opt.solve(&s).unwrap();
         assert_eq!(sol.status, Status::Infeasible);
+    }
+
+    #[test]
+    #[ignore]
+    fn timing() {
+        let mut opt = optimiser();
+        let mut times = Vec::new();
+        let mut lps = 0;
+        for k in 0..400 {
+            let mut s = slope_state(-0.2 + 0.001 * (k as f64 / 10.0).sin());
+            for i in 0..6 {
+                s.contact_angle[i] = 0.05 * ((i as f64) + k as f64 / 20.0).sin();
+            }
+            let sol = opt.solve(&s).unwrap();
+            times.push(sol.solve_time_s);
+            lps += sol.lp_solves;
+        }
+        times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        eprintln!("median {} us, {} LPs/solve", times[200] * 1e6, lps as f64 / 400.0);
     }
 
     #[test]

@@ -1,0 +1,565 @@
+"""Wheel-slip minimisation (the paper's Sect. 4): the quasi-static model, the torque optimiser and
+the two controllers, predictive and reactive.
+
+- :func:`quasi_static_model`: ``M (15, 20)`` and ``R (15,)`` of Eq. 1, ``M @ U = R``, with
+  ``U = [T_0..T_5, N_0..N_5, L_front, L_rear, tau_0..tau_5]`` (traction, normal and lateral
+  forces in N, wheel torques in N·m; ``WHEEL_NAMES`` order). ``variant="full3d"`` adds a lateral
+  force at every wheel (24 unknowns).
+- :func:`optimise_torques` / :class:`TorqueOptimizer`: the torques minimising the largest
+  traction-to-normal ratio ``max_i |T_i| / N_i`` (Eq. 2) under equilibrium, ``N_i >= 0`` and the
+  motors' limits, in Rust (a Dinkelbach-type iteration of LPs solved with clarabel, warm-started
+  between cycles). A lifted wheel, an infeasible state or a solver failure gives a flagged result
+  with a reason, never NaN torques.
+- :class:`PredictiveController` (the paper's, Fig. 5): optimal torques plus the rolling-resistance
+  torque of a PID loop on the rover's speed, shared as ``M_wi = (N_i / N_m) M_c`` (Eq. 3). The
+  contact angles come from 3D-Odometry (:class:`solero.odometry.Odometry`) fed with the readings.
+- :class:`ReactiveController`: the baseline of NASA's FIDO rover (Baumgartner et al. 2000),
+  per-wheel speed control to set points consistent with the rover's motion, with the wheels that
+  deviate from the nominal velocity profile detected and their set points corrected by a vote.
+
+Both controllers implement the simulator's controller interface
+(:class:`solero.sim.control.Controller`), so ``Rover(terrain, controller="predictive")`` works.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from . import _core
+from ._validate import float_array
+from .errors import InputError
+
+__all__ = [
+    "PartMasses",
+    "PredictiveController",
+    "ReactiveController",
+    "TorqueOptimizer",
+    "TorqueResult",
+    "TractionState",
+    "fork_spring_torque",
+    "make_controller",
+    "optimise_torques",
+    "part_masses",
+    "quasi_static_model",
+]
+
+VARIANTS = ("paper", "full3d")
+
+
+# ------------------------------------------------------------------------------------ the state
+@dataclass(frozen=True)
+class TractionState:
+    """What the model depends on (body frame, SI units).
+
+    Attributes:
+        bogie: ``(2,)`` bogie angles [left, right], rad.
+        fork: fork angle, rad.
+        steering: ``(2,)`` steering angles [front, rear], rad.
+        roll, pitch: attitude (Z-Y-X), rad.
+        contact_angle: ``(6,)`` ground contact angle under each wheel, rad (3D-Odometry's
+            convention: elevation of the ground tangent relative to body x, positive rising ahead).
+        in_contact: ``(6,)`` booleans, which wheels touch the ground (default all).
+        fork_spring_torque_nm: generalised force of the fork spring on the fork angle, N·m
+            (:func:`fork_spring_torque`).
+
+    Raises:
+        InputError: wrong shapes, NaN or infinite values.
+    """
+
+    bogie: np.ndarray
+    fork: float
+    steering: np.ndarray
+    roll: float
+    pitch: float
+    contact_angle: np.ndarray
+    in_contact: np.ndarray = field(default_factory=lambda: np.ones(6, bool))
+    fork_spring_torque_nm: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "bogie", float_array(self.bogie, "state.bogie", (2,), copy=True))
+        object.__setattr__(self, "steering", float_array(self.steering, "state.steering", (2,), copy=True))
+        object.__setattr__(
+            self, "contact_angle", float_array(self.contact_angle, "state.contact_angle", (6,), copy=True)
+        )
+        c = np.asarray(self.in_contact)
+        if c.shape != (6,) or c.dtype != bool:
+            raise InputError(f"state.in_contact: expected 6 booleans, got {c.dtype} array of shape {c.shape}")
+        object.__setattr__(self, "in_contact", c.copy())
+        for name in ("fork", "roll", "pitch", "fork_spring_torque_nm"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+                raise InputError(f"state.{name}: expected a finite number, got {v!r}")
+            object.__setattr__(self, name, float(v))
+
+    @classmethod
+    def level(cls, **kw: object) -> TractionState:
+        """All angles zero (standing on flat level ground), overridden by ``kw``."""
+        base: dict[str, object] = {
+            "bogie": np.zeros(2),
+            "fork": 0.0,
+            "steering": np.zeros(2),
+            "roll": 0.0,
+            "pitch": 0.0,
+            "contact_angle": np.zeros(6),
+        }
+        base.update(kw)
+        return cls(**base)  # type: ignore[arg-type]
+
+    def _kwargs(self) -> dict[str, object]:
+        return {
+            "bogie": self.bogie.tolist(),
+            "fork": self.fork,
+            "steering": self.steering.tolist(),
+            "roll": self.roll,
+            "pitch": self.pitch,
+            "contact_angle": self.contact_angle.tolist(),
+            "in_contact": [bool(b) for b in self.in_contact],
+            "fork_spring_torque_nm": self.fork_spring_torque_nm,
+        }
+
+
+@dataclass(frozen=True)
+class PartMasses:
+    """Masses of the parts the model needs, kg: the whole rover and its centre of mass at the
+    nominal pose (body frame, m); each bogie wheel unit (carrier and wheel); what moves with the
+    fork's coupler (coupler, steering yoke, front wheel), lumped at the front wheel centre.
+
+    Raises:
+        InputError: negative or non-finite masses, parts heavier than the whole.
+    """
+
+    total_kg: float
+    centre_of_mass: tuple[float, float, float]
+    carrier_kg: float = 0.0
+    fork_kg: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("total_kg", "carrier_kg", "fork_kg"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not math.isfinite(v) or v < 0:
+                raise InputError(f"masses.{name}: expected a finite mass >= 0 kg, got {v!r}")
+        if self.total_kg <= 0:
+            raise InputError(f"masses.total_kg: expected a mass > 0 kg, got {self.total_kg!r}")
+        if 4 * self.carrier_kg + self.fork_kg >= self.total_kg:
+            raise InputError("masses: expected four carriers and the fork to weigh less than the whole rover")
+        com = float_array(self.centre_of_mass, "masses.centre_of_mass", (3,))
+        object.__setattr__(self, "centre_of_mass", tuple(com.tolist()))
+
+
+@lru_cache(maxsize=4)
+def _model_parts(path: str | None) -> tuple[PartMasses, np.ndarray, np.ndarray]:
+    """Masses and the fork spring's torque table from a MuJoCo model (cached per path)."""
+    import mujoco
+
+    from .sim.geometry import geometry_from_model
+    from .sim.model import MODEL_PATH
+
+    model = mujoco.MjModel.from_xml_path(str(path or MODEL_PATH))
+    geometry = geometry_from_model(model)
+
+    def body_mass(name: str) -> float:
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if i < 0:
+            raise InputError(f"model: expected a body named {name!r}")
+        return float(model.body_mass[i])
+
+    masses = PartMasses(
+        total_kg=geometry.mass_kg,
+        centre_of_mass=tuple(geometry.to_dict()["centre_of_mass"]),
+        carrier_kg=body_mass("carrier_front_left") + body_mass("wheel_front_left"),
+        fork_kg=body_mass("fork") + body_mass("steer_front") + body_mass("wheel_front"),
+    )
+    q, tau = _spring_table(model)
+    return masses, q, tau
+
+
+def _spring_table(model) -> tuple[np.ndarray, np.ndarray]:
+    """``tau(q) = -dV/dq`` of the fork spring, ``V = k (l - l0)^2 / 2``, over the fork's travel, the
+    four-bar closed by Newton's method on the loop constraint at every angle."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+
+    def jid(name: str) -> int:
+        return int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)])
+
+    def sid(name: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+
+    qu, ql, qc = jid("fork_upper"), jid("fork_lower"), jid("fork_coupler")
+    s1, s2 = sid("fork_lower_pin"), sid("fork_pin_lower")
+    t = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, "fork_spring")
+    k, l0 = float(model.tendon_stiffness[t]), float(model.tendon_lengthspring[t][0])
+    j = int(np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE)[0])
+    lo, hi = model.jnt_range[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "fork_upper")]
+    del j
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        data.qpos[ql], data.qpos[qc] = x
+        mujoco.mj_kinematics(model, data)
+        d = data.site_xpos[s1] - data.site_xpos[s2]
+        return np.array([d[0], d[2]])
+
+    def length(q: float, x: np.ndarray) -> tuple[float, np.ndarray]:
+        data.qpos[qu] = q
+        for _ in range(30):
+            r = residual(x)
+            if np.max(np.abs(r)) < 1e-12:
+                break
+            jac = np.empty((2, 2))
+            for c in range(2):
+                e = np.zeros(2)
+                e[c] = 1e-7
+                jac[:, c] = (residual(x + e) - r) / 1e-7
+            x = x - np.linalg.solve(jac, r)
+        residual(x)
+        mujoco.mj_tendon(model, data)
+        return float(data.ten_length[t]), x
+
+    grid = np.linspace(lo + 1e-3, hi - 1e-3, 121)
+    lengths = np.empty_like(grid)
+    start = int(np.argmin(np.abs(grid)))
+    for order in (range(start, len(grid)), range(start, -1, -1)):
+        x = np.zeros(2)
+        for i in order:
+            lengths[i], x = length(float(grid[i]), x)
+    dl = np.gradient(lengths, grid)
+    return grid, -k * (lengths - l0) * dl
+
+
+def part_masses(model_path: str | None = None) -> PartMasses:
+    """The part masses of a MuJoCo rover model (default: solero's own)."""
+    return _model_parts(None if model_path is None else str(model_path))[0]
+
+
+def fork_spring_torque(fork: float, model_path: str | None = None) -> float:
+    """The fork spring's generalised force on the fork angle ``fork`` (rad), N·m, interpolated in a
+    table computed once from the MuJoCo model's spring and four-bar (positive: the front wheel is
+    pushed down)."""
+    if not (isinstance(fork, (int, float, np.floating)) and math.isfinite(fork)):
+        raise InputError(f"fork: expected a finite fork angle (rad), got {fork!r}")
+    _, q, tau = _model_parts(None if model_path is None else str(model_path))
+    return float(np.interp(fork, q, tau))
+
+
+# ---------------------------------------------------------------------------- model and optimiser
+@dataclass(frozen=True)
+class TorqueResult:
+    """The optimiser's answer for one state.
+
+    Attributes:
+        torques: ``(6,)`` wheel torques, N·m (zeros in a fallback; never NaN).
+        normal: ``(6,)`` normal forces, N (a fallback: the weight shared among the wheels in contact).
+        traction: ``(6,)`` traction forces, N.
+        lateral: ``(6,)`` lateral forces, N (zero where the model has none).
+        unknowns: ``(n,)`` the whole vector ``U``.
+        ratio: the optimum ``max_i |T_i| / N_i`` (``inf`` in a fallback).
+        ok: True when the torques are the optimum with all six wheels in contact.
+        flag: ``"optimal"``, ``"lifted_wheel"``, ``"infeasible"`` or ``"solver_failed"``.
+        reason: why, in words (empty when optimal).
+        lp_solves: LPs solved.
+        solve_time_s: wall time in Rust, s.
+    """
+
+    torques: np.ndarray
+    normal: np.ndarray
+    traction: np.ndarray
+    lateral: np.ndarray
+    unknowns: np.ndarray
+    ratio: float
+    ok: bool
+    flag: str
+    reason: str
+    lp_solves: int
+    solve_time_s: float
+
+
+class TorqueOptimizer:
+    """The slip-minimising torque optimiser (Eq. 2) for one rover, warm-started between calls.
+
+    Args:
+        geometry: the rover's geometry.
+        masses: its part masses (default: :func:`part_masses` of solero's model, with the total and
+            centre of mass of ``geometry``).
+        variant: ``"paper"`` (20 unknowns) or ``"full3d"`` (24).
+        tolerance: stop when the scaled LP optimum is below this (a ratio).
+        warm_start: start each solve from the last optimum.
+
+    Raises:
+        InputError: a bad geometry, masses or settings.
+    """
+
+    def __init__(
+        self,
+        geometry: _core.RoverGeometry,
+        *,
+        masses: PartMasses | None = None,
+        variant: str = "paper",
+        tolerance: float = 1e-10,
+        warm_start: bool = True,
+        max_lp_solves: int = 30,
+    ) -> None:
+        if not isinstance(geometry, _core.RoverGeometry):
+            raise InputError(f"geometry: expected a solero.RoverGeometry, got {type(geometry).__name__}")
+        if variant not in VARIANTS:
+            raise InputError(f"variant: expected 'paper' or 'full3d', got {variant!r}")
+        if masses is None:
+            base = part_masses()
+            masses = PartMasses(
+                geometry.mass_kg, tuple(geometry.to_dict()["centre_of_mass"]), base.carrier_kg, base.fork_kg
+            )
+        if not isinstance(masses, PartMasses):
+            raise InputError(f"masses: expected a solero.traction.PartMasses, got {type(masses).__name__}")
+        self.geometry, self.masses, self.variant = geometry, masses, variant
+        self._inner = _core.TorqueOptimizer(
+            geometry,
+            total_kg=masses.total_kg,
+            centre_of_mass=list(masses.centre_of_mass),
+            carrier_kg=masses.carrier_kg,
+            fork_kg=masses.fork_kg,
+            variant=variant,
+            max_lp_solves=int(max_lp_solves),
+            tolerance=float(tolerance),
+            warm_start=bool(warm_start),
+        )
+
+    def model(self, state: TractionState) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, R)`` at ``state``."""
+        d = self.model_details(state)
+        return d["M"], d["R"]
+
+    def model_details(self, state: TractionState) -> dict[str, object]:
+        """``M``, ``R``, and per wheel ``wheel_centre``, ``contact_point``, ``tangent``, ``normal``,
+        ``axle`` ``(6, 3)`` (body frame) and ``weight_n``."""
+        if not isinstance(state, TractionState):
+            raise InputError(f"state: expected a solero.traction.TractionState, got {type(state).__name__}")
+        return self._inner.model(**state._kwargs())
+
+    def solve(self, state: TractionState) -> TorqueResult:
+        """The slip-minimising torques at ``state``."""
+        if not isinstance(state, TractionState):
+            raise InputError(f"state: expected a solero.traction.TractionState, got {type(state).__name__}")
+        d = self._inner.solve(**state._kwargs())
+        return TorqueResult(
+            d["torques"],
+            d["normal"],
+            d["traction"],
+            d["lateral"],
+            d["unknowns"],
+            float(d["ratio"]),
+            bool(d["ok"]),
+            str(d["flag"]),
+            str(d["reason"]),
+            int(d["lp_solves"]),
+            float(d["solve_time_s"]),
+        )
+
+    def reset(self) -> None:
+        """Forget the warm start."""
+        self._inner.reset()
+
+
+def quasi_static_model(
+    geometry: _core.RoverGeometry,
+    state: TractionState,
+    *,
+    masses: PartMasses | None = None,
+    variant: str = "paper",
+) -> tuple[np.ndarray, np.ndarray]:
+    """``M (15, n)`` and ``R (15,)`` of Eq. 1 at ``state`` (``n`` = 20, or 24 for ``"full3d"``)."""
+    return TorqueOptimizer(geometry, masses=masses, variant=variant).model(state)
+
+
+def optimise_torques(
+    geometry: _core.RoverGeometry,
+    state: TractionState,
+    *,
+    masses: PartMasses | None = None,
+    variant: str = "paper",
+) -> TorqueResult:
+    """The slip-minimising torques (Eq. 2) at one state (a cold start; keep a
+    :class:`TorqueOptimizer` to warm-start a sequence)."""
+    return TorqueOptimizer(geometry, masses=masses, variant=variant).solve(state)
+
+
+# ----------------------------------------------------------------------------------- controllers
+def _check_gain(name: str, v: object, positive: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (positive and v == 0):
+        raise InputError(f"{name}: expected a finite number {'> 0' if positive else '>= 0'}, got {v!r}")
+    return float(v)
+
+
+class PredictiveController:
+    """The paper's slip-minimising controller (Fig. 5, Eq. 2-3).
+
+    Each cycle: 3D-Odometry (fed with the readings) updates the contact angles and the rover's
+    speed ``V_r``; the optimiser gives the torques that keep static equilibrium with the smallest
+    largest ``T/N``; a PID on ``V_d - V_r`` estimates the rolling resistance ``M_c``, shared among
+    the wheels in proportion to their normal forces, ``M_wi = (N_i / N_m) M_c`` (Eq. 3).
+
+    Args:
+        kp, ki, kd: PID gains on the speed error, N·m per m/s, per m, per m/s².
+        rate_hz: control rate, Hz.
+        variant: the optimiser's model, ``"paper"`` or ``"full3d"``.
+        speed_filter_s: time constant of the speed estimate's low-pass filter, s.
+
+    Attributes (after each cycle): ``last`` (the :class:`TorqueResult`), ``solve_times`` (s).
+    """
+
+    def __init__(
+        self,
+        kp: float = 3.0,
+        ki: float = 6.0,
+        kd: float = 0.0,
+        rate_hz: float = 50.0,
+        *,
+        variant: str = "paper",
+        speed_filter_s: float = 0.1,
+    ) -> None:
+        self.kp, self.ki, self.kd = _check_gain("kp", kp), _check_gain("ki", ki), _check_gain("kd", kd)
+        self.rate_hz = _check_gain("rate_hz", rate_hz, positive=True)
+        self.speed_filter_s = _check_gain("speed_filter_s", speed_filter_s)
+        if variant not in VARIANTS:
+            raise InputError(f"variant: expected 'paper' or 'full3d', got {variant!r}")
+        self.variant = variant
+        self._geometry: _core.RoverGeometry | None = None
+        self.solve_times: list[float] = []
+        self.flags: dict[str, int] = {}
+
+    def reset(self, geometry: _core.RoverGeometry) -> None:
+        from .odometry import Odometry
+
+        self._geometry = geometry
+        self._optimizer = TorqueOptimizer(geometry, variant=self.variant)
+        self._odometry = Odometry(geometry, "3d")
+        self._integral = 0.0
+        self._last_error: float | None = None
+        self._speed = 0.0
+        self._last_pose: np.ndarray | None = None
+        self.last: TorqueResult | None = None
+        self.solve_times = []
+        self.flags = {}
+
+    def __call__(self, u):  # noqa: ANN001, ANN204  (ControlInput -> ControlOutput)
+        from .sim.control import ControlOutput
+
+        if self._geometry is None:
+            raise InputError("controller: call reset(geometry) before the first cycle")
+        g = self._geometry
+        step = self._odometry.update(
+            u.t, u.wheel_angle.tolist(), u.bogie.tolist(), u.fork, u.steering.tolist(), u.roll, u.pitch
+        )
+        pose = np.asarray(step["pose"])
+        if self._last_pose is not None and u.dt > 0:
+            d = pose[:3] - self._last_pose[:3]
+            direction = 1.0 if float(np.mean(u.wheel_speed)) >= 0 else -1.0
+            v = direction * float(np.linalg.norm(d)) / u.dt
+            a = u.dt / (self.speed_filter_s + u.dt)
+            self._speed += a * (v - self._speed)
+        self._last_pose = pose
+        contact = np.clip(np.asarray(step["contact_angle"], dtype=float), -1.4, 1.4)
+        state = TractionState(
+            u.bogie,
+            u.fork,
+            u.steering,
+            u.roll,
+            u.pitch,
+            contact,
+            fork_spring_torque_nm=fork_spring_torque(u.fork),
+        )
+        res = self._optimizer.solve(state)
+        self.last = res
+        self.solve_times.append(res.solve_time_s)
+        self.flags[res.flag] = self.flags.get(res.flag, 0) + 1
+        # The PID on the rover's speed: M_c, the rolling resistance as the loop sees it.
+        tau_max = g.max_wheel_torque_nm
+        err = u.speed - self._speed
+        de = 0.0 if self._last_error is None or u.dt <= 0 else (err - self._last_error) / u.dt
+        self._last_error = err
+        trial = self._integral + err * u.dt
+        m_c = self.kp * err + self.ki * trial + self.kd * de
+        if abs(m_c) < tau_max or np.sign(err) != np.sign(m_c):  # anti-windup
+            self._integral = trial
+        m_c = self.kp * err + self.ki * self._integral + self.kd * de
+        normal = np.maximum(res.normal, 0.0)
+        n_m = float(np.mean(normal))
+        share = normal / n_m if n_m > 0 else np.ones(6)
+        torque = np.clip(res.torques + share * m_c, -tau_max, tau_max)
+        _, s_front, s_rear = _core.wheel_setpoints(g, u.speed, u.curvature)
+        return ControlOutput(torque, np.array([s_front, s_rear]))
+
+
+class ReactiveController:
+    """The reactive baseline: FIDO's velocity synchronisation (Baumgartner et al. 2000).
+
+    Per-wheel PI speed control to the set points of one centre of rotation
+    (:func:`solero._core.wheel_setpoints`). Each cycle, every wheel's speed is compared with its
+    nominal set point, ``r_i = w_i / w_ref_i``; wheels whose ratio deviates from the median by more
+    than ``threshold`` are flagged (spinning or stalling against the others); the others vote on
+    how fast the rover really moves (their mean ratio); the flagged wheels' set points are
+    corrected to that consensus, so that they stop fighting the rest.
+
+    Args:
+        kp, ki: PI gains, N·m·s/rad and N·m/rad.
+        threshold: deviation of a wheel's speed ratio from the median that flags it.
+        rate_hz: control rate, Hz.
+
+    Attributes: ``corrections`` (cycles in which each wheel was corrected, ``(6,)``).
+    """
+
+    def __init__(self, kp: float = 0.08, ki: float = 1.0, threshold: float = 0.1, rate_hz: float = 50.0) -> None:
+        self.kp, self.ki = _check_gain("kp", kp), _check_gain("ki", ki)
+        self.threshold = _check_gain("threshold", threshold, positive=True)
+        self.rate_hz = _check_gain("rate_hz", rate_hz, positive=True)
+        self._geometry: _core.RoverGeometry | None = None
+        self.corrections = np.zeros(6, int)
+
+    def reset(self, geometry: _core.RoverGeometry) -> None:
+        self._geometry = geometry
+        self._integral = np.zeros(6)
+        self._scale = np.ones(6)
+        self.corrections = np.zeros(6, int)
+
+    def __call__(self, u):  # noqa: ANN001, ANN204
+        from .sim.control import ControlOutput
+
+        if self._geometry is None:
+            raise InputError("controller: call reset(geometry) before the first cycle")
+        w_ref, s_front, s_rear = _core.wheel_setpoints(self._geometry, u.speed, u.curvature)
+        w_ref = np.asarray(w_ref, dtype=float)
+        moving = np.abs(w_ref) > 1e-3
+        if np.count_nonzero(moving) >= 3:
+            ratio = np.where(moving, u.wheel_speed / np.where(moving, w_ref, 1.0), 1.0)
+            med = float(np.median(ratio[moving]))
+            deviating = moving & (np.abs(ratio - med) > self.threshold)
+            voters = moving & ~deviating
+            consensus = float(np.mean(ratio[voters])) if voters.any() else med
+            consensus = min(max(consensus, 0.0), 1.0)
+            target = np.where(deviating, consensus, 1.0)
+            self.corrections += deviating
+        else:
+            target = np.ones(6)
+        # The set-point correction is smoothed over a few cycles (the vote is noisy).
+        self._scale += 0.3 * (target - self._scale)
+        ref = w_ref * self._scale
+        err = ref - u.wheel_speed
+        tau_max = self._geometry.max_wheel_torque_nm
+        trial = self._integral + err * u.dt
+        torque = self.kp * err + self.ki * trial
+        saturated = np.abs(torque) > tau_max
+        self._integral = np.where(saturated & (np.sign(err) == np.sign(torque)), self._integral, trial)
+        torque = np.clip(self.kp * err + self.ki * self._integral, -tau_max, tau_max)
+        return ControlOutput(torque, np.array([s_front, s_rear]))
+
+
+def make_controller(name: str, **kwargs: object) -> PredictiveController | ReactiveController:
+    """``"predictive"`` or ``"reactive"``, with keyword arguments for its constructor."""
+    if name == "predictive":
+        return PredictiveController(**kwargs)  # type: ignore[arg-type]
+    if name == "reactive":
+        return ReactiveController(**kwargs)  # type: ignore[arg-type]
+    raise InputError(f"name: expected 'predictive' or 'reactive', got {name!r}")
