@@ -396,8 +396,8 @@ def _check_gain(name: str, v: object, positive: bool = False) -> float:
 class PredictiveController:
     """The paper's slip-minimising controller (Fig. 5, Eq. 2-3).
 
-    Each cycle: 3D-Odometry (fed with the readings) updates the contact angles and the rover's
-    speed ``V_r``; the optimiser gives the torques that keep static equilibrium with the smallest
+    Each cycle: 3D-Odometry (fed with the readings) updates the contact angles; the rover's speed
+    ``V_r`` is the slowest wheel's rim speed (wheel slip only ever overstates it); the optimiser gives the torques that keep static equilibrium with the smallest
     largest ``T/N``; a PID on ``V_d - V_r`` estimates the rolling resistance ``M_c``, shared among
     the wheels in proportion to their normal forces, ``M_wi = (N_i / N_m) M_c`` (Eq. 3).
 
@@ -406,23 +406,37 @@ class PredictiveController:
         rate_hz: control rate, Hz.
         variant: the optimiser's model, ``"paper"`` or ``"full3d"``.
         speed_filter_s: time constant of the speed estimate's low-pass filter, s.
+        contact_filter_s: time constant of the low-pass filter on 3D-Odometry's contact angles, s
+            (they carry the encoders' quantisation and the angle sensors' noise).
+        contacts: ``"odometry"`` (the paper's: 3D-Odometry's estimates) or ``"oracle"`` (the
+            simulator's true contact angles, ``ControlInput.contact_angle``; for comparison only).
+        spin_factor: a wheel whose rim speed exceeds this times the commanded speed (plus 3 cm/s)
+            is taken as carrying no load that cycle.
 
     Attributes (after each cycle): ``last`` (the :class:`TorqueResult`), ``solve_times`` (s).
     """
 
     def __init__(
         self,
-        kp: float = 3.0,
-        ki: float = 6.0,
+        kp: float = 0.8,
+        ki: float = 5.0,
         kd: float = 0.0,
         rate_hz: float = 50.0,
         *,
         variant: str = "paper",
-        speed_filter_s: float = 0.1,
+        speed_filter_s: float = 0.05,
+        contact_filter_s: float = 0.2,
+        contacts: str = "odometry",
+        spin_factor: float = 1.5,
     ) -> None:
         self.kp, self.ki, self.kd = _check_gain("kp", kp), _check_gain("ki", ki), _check_gain("kd", kd)
         self.rate_hz = _check_gain("rate_hz", rate_hz, positive=True)
         self.speed_filter_s = _check_gain("speed_filter_s", speed_filter_s)
+        self.contact_filter_s = _check_gain("contact_filter_s", contact_filter_s)
+        if contacts not in ("odometry", "oracle"):
+            raise InputError(f"contacts: expected 'odometry' or 'oracle', got {contacts!r}")
+        self.contacts = contacts
+        self.spin_factor = _check_gain("spin_factor", spin_factor, positive=True)
         if variant not in VARIANTS:
             raise InputError(f"variant: expected 'paper' or 'full3d', got {variant!r}")
         self.variant = variant
@@ -439,7 +453,7 @@ class PredictiveController:
         self._integral = 0.0
         self._last_error: float | None = None
         self._speed = 0.0
-        self._last_pose: np.ndarray | None = None
+        self._contact = np.zeros(6)
         self.last: TorqueResult | None = None
         self.solve_times = []
         self.flags = {}
@@ -453,15 +467,25 @@ class PredictiveController:
         step = self._odometry.update(
             u.t, u.wheel_angle.tolist(), u.bogie.tolist(), u.fork, u.steering.tolist(), u.roll, u.pitch
         )
-        pose = np.asarray(step["pose"])
-        if self._last_pose is not None and u.dt > 0:
-            d = pose[:3] - self._last_pose[:3]
-            direction = 1.0 if float(np.mean(u.wheel_speed)) >= 0 else -1.0
-            v = direction * float(np.linalg.norm(d)) / u.dt
-            a = u.dt / (self.speed_filter_s + u.dt)
-            self._speed += a * (v - self._speed)
-        self._last_pose = pose
-        contact = np.clip(np.asarray(step["contact_angle"], dtype=float), -1.4, 1.4)
+        # The rover's speed V_r: the slowest wheel's rim speed (a spinning wheel overstates the speed,
+        # a blocked one is the rover's), low-pass filtered.
+        v = float(np.min(u.wheel_speed)) * g.wheel_radius_m
+        a = u.dt / (self.speed_filter_s + u.dt) if u.dt > 0 else 1.0
+        self._speed += a * (v - self._speed)
+        if self.contacts == "oracle":
+            if u.contact_angle is None:
+                raise InputError("contacts='oracle': the ControlInput carries no true contact angles")
+            raw = np.clip(np.asarray(u.contact_angle, dtype=float), -1.2, 1.2)
+        else:
+            raw = np.clip(np.asarray(step["contact_angle"], dtype=float), -1.2, 1.2)
+        b = u.dt / (self.contact_filter_s + u.dt) if u.dt > 0 else 1.0
+        self._contact += b * (raw - self._contact)
+        contact = self._contact
+        # A wheel turning much faster than the command carries no load (lifted or spinning): the
+        # optimiser holds its forces at zero (flag "lifted_wheel"), and it gets no torque.
+        rim = u.wheel_speed * g.wheel_radius_m
+        free = rim > self.spin_factor * max(abs(u.speed), 0.02) + 0.03
+        in_contact = ~free if np.count_nonzero(free) <= 2 else np.ones(6, bool)
         state = TractionState(
             u.bogie,
             u.fork,
@@ -469,6 +493,7 @@ class PredictiveController:
             u.roll,
             u.pitch,
             contact,
+            in_contact=in_contact,
             fork_spring_torque_nm=fork_spring_torque(u.fork),
         )
         res = self._optimizer.solve(state)
@@ -488,7 +513,7 @@ class PredictiveController:
         normal = np.maximum(res.normal, 0.0)
         n_m = float(np.mean(normal))
         share = normal / n_m if n_m > 0 else np.ones(6)
-        torque = np.clip(res.torques + share * m_c, -tau_max, tau_max)
+        torque = np.where(free, 0.0, np.clip(res.torques + share * m_c, -tau_max, tau_max))
         _, s_front, s_rear = _core.wheel_setpoints(g, u.speed, u.curvature)
         return ControlOutput(torque, np.array([s_front, s_rear]))
 
@@ -557,9 +582,12 @@ class ReactiveController:
 
 
 def make_controller(name: str, **kwargs: object) -> PredictiveController | ReactiveController:
-    """``"predictive"`` or ``"reactive"``, with keyword arguments for its constructor."""
+    """``"predictive"``, ``"predictive_oracle"`` (true contact angles) or ``"reactive"``, with keyword
+    arguments for its constructor."""
     if name == "predictive":
         return PredictiveController(**kwargs)  # type: ignore[arg-type]
+    if name == "predictive_oracle":
+        return PredictiveController(contacts="oracle", **kwargs)  # type: ignore[arg-type]
     if name == "reactive":
         return ReactiveController(**kwargs)  # type: ignore[arg-type]
-    raise InputError(f"name: expected 'predictive' or 'reactive', got {name!r}")
+    raise InputError(f"name: expected 'predictive', 'predictive_oracle' or 'reactive', got {name!r}")

@@ -41,6 +41,8 @@ class ControlInput:
         steering: ``(2,)`` steering angles [front, rear], rad.
         roll, pitch: inclinometer, rad.
         gyro: ``(3,)`` angular rate, rad/s.
+        contact_angle: ``(6,)`` the simulator's true contact angles (rad, 3D-Odometry's convention),
+            or None. Ground truth, for oracle variants of the controllers only (``solero.traction``).
     """
 
     t: float
@@ -55,6 +57,7 @@ class ControlInput:
     roll: float
     pitch: float
     gyro: np.ndarray
+    contact_angle: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

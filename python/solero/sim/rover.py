@@ -223,7 +223,7 @@ class Rover:
         if isinstance(controller, str):
             if controller == "speed":
                 c: Controller = WheelSpeedPI()
-            elif controller in ("predictive", "reactive"):
+            elif controller in ("predictive", "predictive_oracle", "reactive"):
                 try:
                     from .. import traction
                 except ImportError:
@@ -447,7 +447,13 @@ class Rover:
         rpy = _core.euler_zyx_from_quat(quat[None, :])[0]
         gyro = self._last_gyro
         v, k = self._command
-        u = ControlInput(t, dt_c, v, k, enc, w, bogie, fork, steer, float(self._incl[0]), float(self._incl[1]), gyro)
+        contacts = self._wheel_contacts()
+        # True contact angles (body x-z plane, as 3D-Odometry estimates them): for oracle controllers.
+        n_body = self.data.xmat[self._chassis].reshape(3, 3).T @ contacts["contact_normal"].T
+        true_angle = np.where(contacts["in_contact"], np.arctan2(-n_body[0], n_body[2]), 0.0)
+        u = ControlInput(
+            t, dt_c, v, k, enc, w, bogie, fork, steer, float(self._incl[0]), float(self._incl[1]), gyro, true_angle
+        )
         out = self.controller(u)
         torque, steering = self._check_output(out, t)
         d.ctrl[self._drive] = torque
@@ -456,7 +462,7 @@ class Rover:
         self._record("joints", t, bogie=bogie, fork=fork, steering=steer)
         self._record("truth", t, poses=np.concatenate([pos, quat]))
         self._record("commands", t, torque=torque, steering=steering, speed=v, curvature=k)
-        self._record("wheels", t, **self._wheel_contacts())
+        self._record("wheels", t, **contacts)
         lb, lf = self._loop_errors()
         self._record("diagnostics", t, loop_bogie=lb, loop_fork=lf, rpy_true=rpy)
         return u

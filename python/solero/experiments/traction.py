@@ -1,0 +1,379 @@
+"""Experiments of the paper's Sect. 4: wheel-slip minimisation, predictive against reactive control.
+
+- ``traction_slip`` (Figs. 6-7): about 3.5 m over 3D surfaces, both controllers, a friction sweep;
+  an experiment is valid when the two final positions are within 0.1 m (the paper's rule); slip
+  per wheel over distance (Fig. 7) and a table of mean and peak slip, climbing success and energy.
+  Answers ``S4.predictive_less_slip`` and ``S4.low_friction``.
+- ``traction_climbing``: box steps of increasing height, both controllers (``S4.climbing``).
+- ``traction_statics``: the quasi-static model against MuJoCo: in static poses on slopes and rough
+  ground, MuJoCo's contact forces and actuator torques satisfy ``M U = R`` (residual per weight).
+
+Also :func:`static_check`, used by the tests, and :func:`drive_cell`, one run of the sweep.
+"""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import mujoco
+import numpy as np
+
+from .. import WHEEL_NAMES, traction
+from ..sim import Rover, Terrain
+from . import ClaimResult, Context, Experiment, ExperimentResult, register
+
+FRICTIONS = (1.0, 0.8, 0.6, 0.4, 0.3)
+VALID_DISTANCE_M = 0.1  # the paper's validity rule: final positions within 0.1 m
+
+
+# --------------------------------------------------------------------------- the model vs MuJoCo
+def _slope(pitch_deg: float = 0.0, roll_deg: float = 0.0, friction: float = 1.0) -> Terrain:
+    n = 101
+    x = np.linspace(-2.0, 2.0, n)
+    xx, yy = np.meshgrid(x, x)
+    z = math.tan(math.radians(pitch_deg)) * xx + math.tan(math.radians(roll_deg)) * yy
+    return Terrain.heightfield(z - z.min(), (4.0, 4.0), friction=friction)
+
+
+def static_terrains() -> dict[str, Terrain]:
+    """The static poses of the check: flat, a 12° climb, a 10° side slope, and rough ground."""
+    return {
+        "flat": Terrain.flat(friction=1.0),
+        "climb 12°": _slope(pitch_deg=12.0),
+        "side slope 10°": _slope(roll_deg=10.0),
+        "rocks": Terrain.rocks(seed=3, friction=1.0, flat_start=0.0),
+        "hills": Terrain.hills(seed=5, amplitude=0.06, wavelength=0.8, friction=1.0, flat_start=0.0),
+    }
+
+
+def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -> dict[str, object]:
+    """Holds ``rover`` still (speed 0) for ``hold_s`` seconds and evaluates ``M U - R`` with MuJoCo's
+    contact forces and actuator torques in ``U`` and the true joint angles, attitude and contact
+    angles in the state.
+
+    Returns a dict: ``state`` (TractionState), ``U``, ``M``, ``R``, ``residual`` (15,), and the
+    largest residuals per group relative to the weight ``W``: ``force`` (N/W), ``moment``
+    (N·m/(W·wheelbase)), ``wheel`` (N·m/(W·r)), ``joints`` (N·m/(W·bogie half length)).
+    """
+    for _ in range(round(hold_s * rover.controller.rate_hz)):
+        rover.step(0.0, 0.0)
+    m, d = rover.model, rover.data
+    g = rover.geometry
+    body_from_world = d.xmat[rover._chassis].reshape(3, 3).T
+    q = d.xquat[rover._chassis]
+    roll = math.atan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (q[0] * q[2] - q[3] * q[1]))))
+
+    def qpos(name: str) -> float:
+        return float(d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]])
+
+    bogie = np.array([qpos("bogie_left"), qpos("bogie_right")])
+    fork = qpos("fork_upper")
+    steering = np.array([qpos("steer_front"), qpos("steer_rear")])
+    force = np.zeros((6, 3))
+    in_contact = np.zeros(6, bool)
+    f6 = np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        w = rover._geom_to_wheel.get(int(c.geom1), rover._geom_to_wheel.get(int(c.geom2)))
+        if w is None:
+            continue
+        mujoco.mj_contactForce(m, d, i, f6)
+        frame = c.frame.reshape(3, 3)
+        sign = 1.0 if int(c.geom2) == rover._wheel_geoms[w] else -1.0  # force on the wheel
+        force[w] += sign * (frame.T @ f6[:3])
+        in_contact[w] = True
+    force_b = force @ body_from_world.T
+    # Contact angles from the net force's normal direction is not right (traction tilts it): use
+    # MuJoCo's contact normals instead, weighted by the normal force.
+    normals = np.zeros((6, 3))
+    for i in range(d.ncon):
+        c = d.contact[i]
+        w = rover._geom_to_wheel.get(int(c.geom1), rover._geom_to_wheel.get(int(c.geom2)))
+        if w is None:
+            continue
+        mujoco.mj_contactForce(m, d, i, f6)
+        sign = 1.0 if int(c.geom2) == rover._wheel_geoms[w] else -1.0
+        normals[w] += max(f6[0], 0.0) * sign * c.frame[:3]
+    n_b = normals @ body_from_world.T
+    angle = np.zeros(6)
+    for i in range(6):
+        psi = steering[0] if i == 0 else steering[1] if i == 5 else 0.0
+        h = np.array([math.cos(psi), math.sin(psi), 0.0])
+        if in_contact[i]:
+            angle[i] = math.atan2(-float(n_b[i] @ h), float(n_b[i][2]))
+    state = traction.TractionState(
+        bogie,
+        fork,
+        steering,
+        roll,
+        pitch,
+        angle,
+        in_contact=in_contact,
+        fork_spring_torque_nm=traction.fork_spring_torque(fork),
+    )
+    opt = traction.TorqueOptimizer(g, variant=variant)
+    det = opt.model_details(state)
+    M, R = det["M"], det["R"]
+    tan, nor, axl = det["tangent"], det["normal"], det["axle"]
+    n = M.shape[1]
+    U = np.zeros(n)
+    U[0:6] = np.einsum("ij,ij->i", force_b, tan)
+    U[6:12] = np.einsum("ij,ij->i", force_b, nor)
+    lat = np.einsum("ij,ij->i", force_b, axl)
+    if variant == "paper":
+        U[12], U[13] = lat[0], lat[5]
+    else:
+        U[12:18] = lat
+    U[n - 6 :] = d.actuator_force[rover._drive]
+    res = M @ U - R
+    W = float(det["weight_n"])
+    return {
+        "state": state,
+        "U": U,
+        "M": M,
+        "R": R,
+        "residual": res,
+        "weight_n": W,
+        "force": float(np.max(np.abs(res[6:9])) / W),
+        "moment": float(np.max(np.abs(res[9:12])) / (W * g.wheelbase_m)),
+        "wheel": float(np.max(np.abs(res[0:6])) / (W * g.wheel_radius_m)),
+        "joints": float(np.max(np.abs(res[12:15])) / (W * g.bogie_half_length_m)),
+        "lateral_bogie_n": lat[1:5].tolist(),
+    }
+
+
+def run_statics(ctx: Context) -> ExperimentResult:
+    rows = {}
+    names = list(static_terrains())
+    if ctx.quick:
+        names = ["climb 12°", "rocks"]
+    for name in names:
+        terrain = static_terrains()[name]
+        row = {}
+        for variant in ("paper", "full3d"):
+            rover = Rover(terrain, seed=ctx.seed, start=(0.0, 0.0, 0.0))
+            r = static_check(rover, variant=variant)
+            row[variant] = {k: r[k] for k in ("force", "moment", "wheel", "joints")}
+        rows[name] = row
+    text = "; ".join(
+        f"{n}: paper force {r['paper']['force'] * 100:.2f} % / moment {r['paper']['moment'] * 100:.2f} % / "
+        f"joints {r['paper']['joints'] * 100:.1f} %, full3d force {r['full3d']['force'] * 100:.2f} %"
+        for n, r in rows.items()
+    )
+    return ExperimentResult({"residuals": rows}, [], [], notes=f"Largest |M U - R| relative to the weight: {text}.")
+
+
+# ---------------------------------------------------------------------------------- driving runs
+def surface(name: str, friction: float, seed: int = 0) -> Terrain:
+    """The 3D surfaces of the sweep (Fig. 6's kind): ``"hills"`` and ``"rocks"``."""
+    if name == "hills":
+        return Terrain.hills(seed=seed + 11, amplitude=0.07, wavelength=0.9, friction=friction, size=9.0)
+    if name == "rocks":
+        return Terrain.rocks(seed=seed + 12, friction=friction, size=9.0, rock_height=0.07)
+    if name.startswith("step"):
+        h = float(name.removeprefix("step")) / 100.0
+        return Terrain.steps([h], [0.8], lengths=0.6, friction=friction)
+    from ..errors import InputError
+
+    raise InputError(f"terrain: expected 'hills', 'rocks' or 'stepNN' (NN cm), got {name!r}")
+
+
+def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, distance_m: float = 3.5) -> dict:
+    """One run: ``controller`` drives ``distance_m`` straight ahead over ``surface(terrain,
+    friction, seed)`` at 0.1 m/s. Returns the numbers of the table and the slip series."""
+    rover = Rover(surface(terrain, friction, seed), controller=controller, seed=seed)
+    log = rover.drive([(distance_m, 0.0)], speed=0.1, timeout=distance_m / 0.1 * 1.8 + 10)
+    w = log.wheels
+    contact = w.in_contact
+    slip = np.where(contact, np.abs(w.slip), np.nan)
+    pos = log.truth.positions
+    travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos[:, :2], axis=0), axis=1))])
+    # Energy: mechanical work of the wheel motors (positive part), J.
+    enc = log.encoders.wheel_angle
+    torque = log.commands.torque
+    work = np.sum(np.clip(torque[:-1] * np.diff(enc, axis=0), 0, None))
+    cell = {
+        "terrain": terrain,
+        "friction": float(friction),
+        "controller": controller,
+        "seed": int(seed),
+        "completed": bool(log.meta["completed"]),
+        "final_x": float(pos[-1, 0]),
+        "final_y": float(pos[-1, 1]),
+        "distance_m": float(travelled[-1]),
+        "mean_slip": float(np.nanmean(slip)),
+        "peak_slip": float(np.nanmax(slip)),
+        "mean_slip_per_wheel": np.nanmean(slip, axis=0).tolist(),
+        "energy_j": float(work),
+        "duration_s": float(log.truth.t[-1] - log.truth.t[0]),
+    }
+    if hasattr(rover.controller, "solve_times") and rover.controller.solve_times:
+        cell["median_solve_us"] = float(np.median(rover.controller.solve_times) * 1e6)
+        cell["optimiser_flags"] = dict(rover.controller.flags)
+    # Slip over distance, decimated for the figure (Fig. 7).
+    k = max(1, len(travelled) // 400)
+    cell["series"] = {"distance": travelled[::k].tolist(), "slip": np.nan_to_num(slip[::k]).tolist()}
+    return cell
+
+
+def _pairs(cells: list[dict]) -> list[dict]:
+    """Predictive vs reactive per (terrain, friction, seed), with the validity rule applied."""
+    by = {}
+    for c in cells:
+        by.setdefault((c["terrain"], c["friction"], c["seed"]), {})[c["controller"]] = c
+    out = []
+    for (t, f, s), pair in sorted(by.items(), key=lambda kv: (kv[0][0], -kv[0][1], kv[0][2])):
+        if {"predictive", "reactive"} - set(pair):
+            continue
+        p, r = pair["predictive"], pair["reactive"]
+        gap = math.hypot(p["final_x"] - r["final_x"], p["final_y"] - r["final_y"])
+        out.append(
+            {
+                "terrain": t,
+                "friction": f,
+                "seed": s,
+                "final_gap_m": gap,
+                "valid": bool(gap < VALID_DISTANCE_M and p["completed"] and r["completed"]),
+                "predictive_completed": p["completed"],
+                "reactive_completed": r["completed"],
+                "mean_slip": {"predictive": p["mean_slip"], "reactive": r["mean_slip"]},
+                "peak_slip": {"predictive": p["peak_slip"], "reactive": r["peak_slip"]},
+                "energy_j": {"predictive": p["energy_j"], "reactive": r["energy_j"]},
+                "advantage": r["mean_slip"] - p["mean_slip"],
+            }
+        )
+    return out
+
+
+def slip_claims(cells: list[dict]) -> tuple[list[ClaimResult], list[dict]]:
+    """The verdicts of ``S4.predictive_less_slip`` and ``S4.low_friction`` from finished cells."""
+    pairs = _pairs(cells)
+    valid = [p for p in pairs if p["valid"]]
+    less = [p["mean_slip"]["predictive"] < p["mean_slip"]["reactive"] for p in valid]
+    text = ", ".join(
+        f"{p['terrain']} μ={p['friction']:g}: {p['mean_slip']['predictive'] * 100:.2f} vs "
+        f"{p['mean_slip']['reactive'] * 100:.2f} %" + ("" if p["valid"] else f" (invalid, gap {p['final_gap_m']:.2f} m)")
+        for p in pairs
+    )
+    c1 = ClaimResult(
+        "S4.predictive_less_slip",
+        f"mean slip predictive vs reactive — {text}; lower in {sum(less)}/{len(valid)} valid experiments",
+        (all(less) if valid else None),
+        "Straight 3.5 m at 0.1 m/s (quick: shorter) over solero.sim 3D surfaces; slip = |s| of each wheel "
+        "in contact, averaged over wheels and time; valid when the final positions are within 0.1 m.",
+    )
+    # Advantage against friction: the mean advantage per friction (over terrains and seeds).
+    fr = sorted({p["friction"] for p in pairs}, reverse=True)
+    adv = {f: float(np.mean([p["advantage"] for p in pairs if p["friction"] == f])) for f in fr}
+    holds = None
+    if len(fr) >= 3:
+        rho = np.corrcoef(fr, [adv[f] for f in fr])[0, 1]
+        holds = bool(rho < 0 and adv[fr[-1]] > adv[fr[0]])
+    c2 = ClaimResult(
+        "S4.low_friction",
+        "advantage (reactive − predictive mean slip) by friction: "
+        + ", ".join(f"μ={f:g}: {a * 100:+.2f} pts" for f, a in adv.items()),
+        holds,
+        "Grows as friction falls when the advantage is negatively correlated with μ and larger at the "
+        "lowest μ than at the highest (not judged with fewer than 3 frictions).",
+    )
+    return [c1, c2], pairs
+
+
+def _slip_figure(ctx: Context, cells: list[dict], terrain: str, friction: float) -> str:
+    pair = {c["controller"]: c for c in cells if c["terrain"] == terrain and c["friction"] == friction}
+    fig, axes = plt.subplots(6, 1, figsize=(7, 9), sharex=True)
+    for i, ax in enumerate(axes):
+        for name, colour in (("reactive", "tab:red"), ("predictive", "tab:green")):
+            if name in pair:
+                s = pair[name]["series"]
+                ax.plot(s["distance"], np.asarray(s["slip"])[:, i], colour, lw=0.8, label=name)
+        ax.set_ylabel(WHEEL_NAMES[i], fontsize=8)
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(f"wheel slip |s| over distance, {terrain}, μ = {friction:g} (Fig. 7)", fontsize=9)
+    axes[-1].set_xlabel("distance [m]")
+    return ctx.save_figure(fig, f"traction_slip_{terrain}_{friction:g}")
+
+
+def _advantage_figure(ctx: Context, pairs: list[dict]) -> str:
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for t in sorted({p["terrain"] for p in pairs}):
+        ps = [p for p in pairs if p["terrain"] == t]
+        fr = [p["friction"] for p in ps]
+        ax.plot(fr, [p["mean_slip"]["reactive"] * 100 for p in ps], "o--", color="tab:red", label=f"reactive, {t}")
+        ax.plot(fr, [p["mean_slip"]["predictive"] * 100 for p in ps], "o-", color="tab:green", label=f"predictive, {t}")
+    ax.set_xlabel("friction coefficient μ")
+    ax.set_ylabel("mean slip [%]")
+    ax.invert_xaxis()
+    ax.legend(fontsize=7)
+    return ctx.save_figure(fig, "traction_slip_vs_friction")
+
+
+def run_slip(ctx: Context) -> ExperimentResult:
+    terrains = ["hills"] if ctx.quick else ["hills", "rocks"]
+    frictions = (0.8, 0.3) if ctx.quick else FRICTIONS
+    distance = 1.2 if ctx.quick else 3.5
+    cells = [
+        drive_cell(t, f, c, ctx.seed, distance) for t in terrains for f in frictions for c in ("predictive", "reactive")
+    ]
+    claims, pairs = slip_claims(cells)
+    figures = [_slip_figure(ctx, cells, terrains[0], frictions[-1]), _advantage_figure(ctx, pairs)]
+    table = [{k: v for k, v in c.items() if k != "series"} for c in cells]
+    return ExperimentResult({"cells": table, "pairs": pairs, "distance_m": distance}, claims, figures)
+
+
+def run_climbing(ctx: Context) -> ExperimentResult:
+    heights = (10, 14) if ctx.quick else (8, 10, 12, 14, 16)
+    friction = 0.6
+    rows = []
+    for h in heights:
+        row = {"height_cm": h}
+        for c in ("predictive", "reactive"):
+            cell = drive_cell(f"step{h}", friction, c, ctx.seed, 2.0)
+            row[c] = {"climbed": bool(cell["final_x"] > 1.5), "final_x": cell["final_x"], "mean_slip": cell["mean_slip"]}
+        rows.append(row)
+    only_pred = [r["height_cm"] for r in rows if r["predictive"]["climbed"] and not r["reactive"]["climbed"]]
+    only_reac = [r["height_cm"] for r in rows if r["reactive"]["climbed"] and not r["predictive"]["climbed"]]
+    claim = ClaimResult(
+        "S4.climbing",
+        "climbed (predictive/reactive): "
+        + ", ".join(f"{r['height_cm']} cm {r['predictive']['climbed']}/{r['reactive']['climbed']}" for r in rows)
+        + f"; only predictive: {only_pred}, only reactive: {only_reac}",
+        bool(only_pred) and not only_reac,
+        f"Terrain.steps([h], [0.8], lengths=0.6, friction={friction}), 2 m at 0.1 m/s; climbed = past x = 1.5 m.",
+    )
+    return ExperimentResult({"steps": rows}, [claim], [])
+
+
+register(
+    Experiment(
+        "traction_statics",
+        "Sect. 4, Eq. 1",
+        "The quasi-static model M·U = R against MuJoCo's contact forces in static poses",
+        run_statics,
+        {"terrains": list(static_terrains())},
+    )
+)
+register(
+    Experiment(
+        "traction_slip",
+        "Sect. 4, Figs. 6-7",
+        "Predictive vs reactive control: slip over 3D surfaces, friction sweep",
+        run_slip,
+        {"frictions": list(FRICTIONS), "distance_m": 3.5, "speed_m_s": 0.1, "quick": {"frictions": [0.8, 0.3]}},
+    )
+)
+register(
+    Experiment(
+        "traction_climbing",
+        "Sect. 4",
+        "Predictive vs reactive control on box steps",
+        run_climbing,
+        {"heights_cm": [8, 10, 12, 14, 16], "friction": 0.6},
+    )
+)
