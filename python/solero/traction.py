@@ -397,7 +397,7 @@ class PredictiveController:
     """The paper's slip-minimising controller (Fig. 5, Eq. 2-3).
 
     Each cycle: 3D-Odometry (fed with the readings) updates the contact angles; the rover's speed
-    ``V_r`` is the slowest wheel's rim speed (wheel slip only ever overstates it); the optimiser gives the torques that keep static equilibrium with the smallest
+    ``V_r`` is the median rim speed of the wheels that do not spin freely; the optimiser gives the torques that keep static equilibrium with the smallest
     largest ``T/N``; a PID on ``V_d - V_r`` estimates the rolling resistance ``M_c``, shared among
     the wheels in proportion to their normal forces, ``M_wi = (N_i / N_m) M_c`` (Eq. 3).
 
@@ -410,8 +410,12 @@ class PredictiveController:
             (they carry the encoders' quantisation and the angle sensors' noise).
         contacts: ``"odometry"`` (the paper's: 3D-Odometry's estimates) or ``"oracle"`` (the
             simulator's true contact angles, ``ControlInput.contact_angle``; for comparison only).
-        spin_factor: a wheel whose rim speed exceeds this times the commanded speed (plus 3 cm/s)
-            is taken as carrying no load that cycle.
+        spin_factor: a wheel whose rim speed exceeds this times the second slowest wheel's (or the
+            command, whichever is larger; plus 3 cm/s) is taken as carrying no load that cycle.
+        wheel_damping: viscous torque per rad/s of a wheel's deviation from its kinematic set point,
+            N·m·s/rad: the back-EMF damping of a DC motor in a voltage-driven current loop. Small
+            (0.03: 0.015 N·m at 0.5 rad/s) next to the optimal torques, it keeps an unloaded wheel
+            from spinning up; 0 gives pure torque control.
 
     Attributes (after each cycle): ``last`` (the :class:`TorqueResult`), ``solve_times`` (s).
     """
@@ -428,6 +432,7 @@ class PredictiveController:
         contact_filter_s: float = 0.2,
         contacts: str = "odometry",
         spin_factor: float = 1.5,
+        wheel_damping: float = 0.03,
     ) -> None:
         self.kp, self.ki, self.kd = _check_gain("kp", kp), _check_gain("ki", ki), _check_gain("kd", kd)
         self.rate_hz = _check_gain("rate_hz", rate_hz, positive=True)
@@ -437,6 +442,7 @@ class PredictiveController:
             raise InputError(f"contacts: expected 'odometry' or 'oracle', got {contacts!r}")
         self.contacts = contacts
         self.spin_factor = _check_gain("spin_factor", spin_factor, positive=True)
+        self.wheel_damping = _check_gain("wheel_damping", wheel_damping)
         if variant not in VARIANTS:
             raise InputError(f"variant: expected 'paper' or 'full3d', got {variant!r}")
         self.variant = variant
@@ -467,9 +473,14 @@ class PredictiveController:
         step = self._odometry.update(
             u.t, u.wheel_angle.tolist(), u.bogie.tolist(), u.fork, u.steering.tolist(), u.roll, u.pitch
         )
-        # The rover's speed V_r: the slowest wheel's rim speed (a spinning wheel overstates the speed,
-        # a blocked one is the rover's), low-pass filtered.
-        v = float(np.min(u.wheel_speed)) * g.wheel_radius_m
+        # Wheels turning much faster than the second slowest carry no load (lifted or spinning):
+        # the optimiser holds their forces at zero (flag "lifted_wheel") and they get no torque.
+        # The rover's speed V_r is the median rim speed of the others (slip only overstates a
+        # wheel's speed; one blocked or lifted wheel does not count), low-pass filtered.
+        rim = u.wheel_speed * g.wheel_radius_m
+        second = float(np.sort(np.abs(rim))[1])
+        free = np.abs(rim) > self.spin_factor * max(second, abs(u.speed)) + 0.03
+        v = float(np.median(rim[~free]))
         a = u.dt / (self.speed_filter_s + u.dt) if u.dt > 0 else 1.0
         self._speed += a * (v - self._speed)
         if self.contacts == "oracle":
@@ -481,10 +492,6 @@ class PredictiveController:
         b = u.dt / (self.contact_filter_s + u.dt) if u.dt > 0 else 1.0
         self._contact += b * (raw - self._contact)
         contact = self._contact
-        # A wheel turning much faster than the command carries no load (lifted or spinning): the
-        # optimiser holds its forces at zero (flag "lifted_wheel"), and it gets no torque.
-        rim = u.wheel_speed * g.wheel_radius_m
-        free = rim > self.spin_factor * max(abs(u.speed), 0.02) + 0.03
         in_contact = ~free if np.count_nonzero(free) <= 2 else np.ones(6, bool)
         state = TractionState(
             u.bogie,
@@ -496,7 +503,13 @@ class PredictiveController:
             in_contact=in_contact,
             fork_spring_torque_nm=fork_spring_torque(u.fork),
         )
-        res = self._optimizer.solve(state)
+        if max(abs(u.roll), abs(u.pitch)) < 1.4:
+            res = self._optimizer.solve(state)
+        else:  # tipped over: no static equilibrium to optimise
+            res = TorqueResult(
+                np.zeros(6), np.ones(6), np.zeros(6), np.zeros(6), np.zeros(0), math.inf, False, "infeasible",
+                f"attitude beyond the model's range (roll {u.roll:.2f}, pitch {u.pitch:.2f} rad)", 0, 0.0,
+            )  # fmt: skip
         self.last = res
         self.solve_times.append(res.solve_time_s)
         self.flags[res.flag] = self.flags.get(res.flag, 0) + 1
@@ -509,12 +522,18 @@ class PredictiveController:
         m_c = self.kp * err + self.ki * trial + self.kd * de
         if abs(m_c) < tau_max or np.sign(err) != np.sign(m_c):  # anti-windup
             self._integral = trial
+        if err * self._integral < 0:
+            # Past a crest the torque wound up to climb it must go at once, or the rover runs away
+            # downhill: the integral decays fast while the error has the other sign.
+            self._integral *= 0.8
         m_c = self.kp * err + self.ki * self._integral + self.kd * de
         normal = np.maximum(res.normal, 0.0)
         n_m = float(np.mean(normal))
         share = normal / n_m if n_m > 0 else np.ones(6)
-        torque = np.where(free, 0.0, np.clip(res.torques + share * m_c, -tau_max, tau_max))
-        _, s_front, s_rear = _core.wheel_setpoints(g, u.speed, u.curvature)
+        w_ref, s_front, s_rear = _core.wheel_setpoints(g, u.speed, u.curvature)
+        damping = -self.wheel_damping * (u.wheel_speed - np.asarray(w_ref))
+        torque = np.where(free, 0.0, res.torques + share * m_c) + damping
+        torque = np.clip(torque, -tau_max, tau_max)
         return ControlOutput(torque, np.array([s_front, s_rear]))
 
 

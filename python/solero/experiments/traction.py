@@ -172,9 +172,9 @@ def run_statics(ctx: Context) -> ExperimentResult:
 def surface(name: str, friction: float, seed: int = 0) -> Terrain:
     """The 3D surfaces of the sweep (Fig. 6's kind): ``"hills"`` and ``"rocks"``."""
     if name == "hills":
-        return Terrain.hills(seed=seed + 11, amplitude=0.07, wavelength=0.9, friction=friction, size=9.0)
+        return Terrain.hills(seed=seed + 11, amplitude=0.04, wavelength=1.2, friction=friction, size=9.0)
     if name == "rocks":
-        return Terrain.rocks(seed=seed + 12, friction=friction, size=9.0, rock_height=0.07)
+        return Terrain.rocks(seed=seed + 12, friction=friction, size=9.0)
     if name.startswith("step"):
         h = float(name.removeprefix("step")) / 100.0
         return Terrain.steps([h], [0.8], lengths=0.6, friction=friction)
