@@ -288,6 +288,9 @@ class TorqueOptimizer:
         variant: ``"paper"`` (20 unknowns) or ``"full3d"`` (24).
         tolerance: stop when the scaled LP optimum is below this (a ratio).
         warm_start: start each solve from the last optimum.
+        max_lp_solves: largest number of LPs per solve.
+        refine: second stage, among the optimal torque sets the one with the least total
+            traction (one more LP; without it the LP's vertex puts every wheel at the limit ratio).
 
     Raises:
         InputError: a bad geometry, masses or settings.
@@ -299,9 +302,10 @@ class TorqueOptimizer:
         *,
         masses: PartMasses | None = None,
         variant: str = "paper",
-        tolerance: float = 1e-10,
+        tolerance: float = 1e-8,
         warm_start: bool = True,
         max_lp_solves: int = 30,
+        refine: bool = True,
     ) -> None:
         if not isinstance(geometry, _core.RoverGeometry):
             raise InputError(f"geometry: expected a solero.RoverGeometry, got {type(geometry).__name__}")
@@ -325,6 +329,7 @@ class TorqueOptimizer:
             max_lp_solves=int(max_lp_solves),
             tolerance=float(tolerance),
             warm_start=bool(warm_start),
+            refine=bool(refine),
         )
 
     def model(self, state: TractionState) -> tuple[np.ndarray, np.ndarray]:

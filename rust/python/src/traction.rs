@@ -87,7 +87,7 @@ pub struct PyTorqueOptimizer {
 impl PyTorqueOptimizer {
     #[new]
     #[pyo3(signature = (geometry, *, total_kg=None, centre_of_mass=None, carrier_kg=0.0, fork_kg=0.0,
-        variant="paper", max_lp_solves=30, tolerance=1e-10, normal_cap=5.0, warm_start=true))]
+        variant="paper", max_lp_solves=30, tolerance=1e-8, normal_cap=5.0, warm_start=true, refine=true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -101,6 +101,7 @@ impl PyTorqueOptimizer {
         tolerance: f64,
         normal_cap: f64,
         warm_start: bool,
+        refine: bool,
     ) -> PyResult<Self> {
         let g = geometry.inner.clone();
         let com = match centre_of_mass {
@@ -122,6 +123,7 @@ impl PyTorqueOptimizer {
             tolerance,
             normal_cap,
             warm_start,
+            refine,
         };
         Ok(PyTorqueOptimizer {
             inner: TorqueOptimiser::new(g, masses, settings).or_input_error(py)?,

@@ -19,6 +19,11 @@
 //! solved with clarabel. The previous cycle's optimum is the next cycle's `rho_0` (warm start):
 //! when the state changes little, two LPs suffice.
 //!
+//! The optimum is degenerate: only the worst wheel is pinned at `rho*`, and the LP's vertex
+//! solutions put every wheel at that ratio, some braking against the others. A second LP
+//! (`refine`) picks, among the torque sets with ratio `rho*`, the one with the least total
+//! tangential force, so that the wheels do not fight (the squeeze slips first in practice).
+//!
 //! Tangential components are all bounded by the same ratio: the quasi-static equations leave
 //! internal forces free, and without the bound an optimiser would use opposing lateral forces as
 //! a free squeeze (MODELLING.md). `N_cap` bounds the LP (a wheel carrying more than `N_cap` is not
@@ -48,6 +53,8 @@ pub struct OptimiserSettings {
     pub normal_cap: f64,
     /// Use the last optimum as the next starting ratio.
     pub warm_start: bool,
+    /// Second stage: among the optimal torque sets, the one with the least total traction.
+    pub refine: bool,
 }
 
 impl Default for OptimiserSettings {
@@ -58,6 +65,7 @@ impl Default for OptimiserSettings {
             tolerance: 1e-8,
             normal_cap: 5.0,
             warm_start: true,
+            refine: true,
         }
     }
 }
@@ -171,6 +179,7 @@ pub struct TorqueOptimiser {
     last_ratio: Option<f64>,
     last_normal: Option<[f64; N_WHEELS]>,
     cache: SolverCache,
+    refine_cache: SolverCache,
 }
 
 /// The LPs of the iteration, in the null space of the equilibrium: `U = U_p + Z y`, so that each LP
@@ -311,67 +320,81 @@ impl<'a> Lp<'a> {
             dense[(r, k)] = *c;
             b[r] = rhs - off;
         }
-        // Every entry stored (zeros too): the sparsity pattern stays fixed, so a cached solver
-        // takes new values in place.
-        let nzval: Vec<f64> = dense.as_slice().to_vec(); // column-major
-        let reuse = matches!(&cache.solver, Some((mm, nn, _)) if *mm == m && *nn == nvar);
-        if reuse {
-            if let Some((_, _, solver)) = cache.solver.as_mut() {
-                if solver.update_A(&nzval).is_err() || solver.update_b(&b).is_err() {
-                    cache.solver = None;
-                }
-            }
-        } else {
-            cache.solver = None;
-        }
-        if cache.solver.is_none() {
-            let colptr: Vec<usize> = (0..=nvar).map(|j| j * m).collect();
-            let rowval: Vec<usize> = (0..nvar).flat_map(|_| 0..m).collect();
-            let a = CscMatrix::new(m, nvar, colptr, rowval, nzval);
-            let p = CscMatrix::<f64>::zeros((nvar, nvar));
-            let mut q = vec![0.0; nvar];
-            q[k] = 1.0;
-            let cones = [SupportedConeT::NonnegativeConeT(m)];
-            let settings = match DefaultSettingsBuilder::default()
-                .verbose(false)
-                .tol_gap_abs(1e-9)
-                .tol_gap_rel(1e-9)
-                .tol_feas(1e-9)
-                .equilibrate_enable(false)
-                .presolve_enable(false)
-                .input_sparse_dropzeros(false)
-                .max_iter(100)
-                .build()
-            {
-                Ok(s) => s,
-                Err(e) => return LpOutcome::Failed(format!("solver settings: {e:?}")),
-            };
-            match DefaultSolver::new(&p, &q, &a, &b, &cones, settings) {
-                Ok(s) => cache.solver = Some((m, nvar, s)),
-                Err(e) => return LpOutcome::Failed(format!("solver set-up: {e:?}")),
-            }
-        }
-        let Some((_, _, solver)) = cache.solver.as_mut() else {
-            return LpOutcome::Failed("no solver".into());
-        };
-        solver.solve();
-        let sol = &solver.solution;
-        match sol.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                if sol.x.iter().any(|x| !x.is_finite()) {
-                    return LpOutcome::Failed("the LP solver returned non-finite values".into());
-                }
-                let y = DVector::from_column_slice(&sol.x[..k]);
+        let mut q = vec![0.0; nvar];
+        q[k] = 1.0;
+        match clarabel_lp(&dense, &b, &q, cache) {
+            Ok(x) => {
+                let y = DVector::from_column_slice(&x[..k]);
                 let u = &self.up + &self.basis * y;
                 LpOutcome::Solved {
                     u: u.iter().copied().collect(),
-                    z: sol.x[k],
+                    z: x[k],
                 }
             }
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                LpOutcome::Infeasible
+            Err(e) => e,
+        }
+    }
+
+    /// The second stage: among the torque sets whose largest ratio is at most `rho`, the one with
+    /// the least total tangential force `sum_k |T_k|` (the LP's vertices otherwise put every wheel at
+    /// the limit ratio, some braking against the others; that internal squeeze is what slips first).
+    fn refine(&self, rho: f64, cache: &mut SolverCache) -> LpOutcome {
+        let v = self.model.variant;
+        let k = self.basis.ncols();
+        let tang: Vec<(usize, usize)> = (0..N_WHEELS)
+            .filter(|i| self.in_contact[*i])
+            .flat_map(|i| self.tangential(i).into_iter().map(move |c| (c, i)))
+            .collect();
+        let nvar = k + tang.len();
+        // Rows over U plus the epigraph variables t_j: (a over U, (j, coef) over t, b).
+        let mut ineq: Vec<(Vec<(usize, f64)>, Option<(usize, f64)>, f64)> = Vec::new();
+        for (j, &(c, i)) in tang.iter().enumerate() {
+            let ncol = v.normal_col(i);
+            for sgn in [1.0, -1.0] {
+                ineq.push((vec![(c, sgn), (ncol, -rho)], None, 0.0));
+                ineq.push((vec![(c, sgn)], Some((j, -1.0)), 0.0));
             }
-            other => LpOutcome::Failed(format!("the LP solver stopped with status {other:?}")),
+        }
+        for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
+            let ncol = v.normal_col(i);
+            ineq.push((vec![(ncol, -1.0)], None, 0.0));
+            ineq.push((vec![(ncol, 1.0)], None, self.n_cap));
+        }
+        for i in 0..N_WHEELS {
+            let t = v.torque_col(i);
+            ineq.push((vec![(t, 1.0)], None, self.tau_max));
+            ineq.push((vec![(t, -1.0)], None, self.tau_max));
+        }
+        let m = ineq.len();
+        let mut dense = DMatrix::zeros(m, nvar);
+        let mut b = vec![0.0; m];
+        for (r, (a, t, rhs)) in ineq.iter().enumerate() {
+            let mut off = 0.0;
+            for &(col, coef) in a {
+                off += coef * self.up[col];
+                for j in 0..k {
+                    dense[(r, j)] += coef * self.basis[(col, j)];
+                }
+            }
+            if let Some((j, coef)) = t {
+                dense[(r, k + j)] = *coef;
+            }
+            b[r] = rhs - off;
+        }
+        let mut q = vec![0.0; nvar];
+        for qj in q.iter_mut().skip(k) {
+            *qj = 1.0;
+        }
+        match clarabel_lp(&dense, &b, &q, cache) {
+            Ok(x) => {
+                let y = DVector::from_column_slice(&x[..k]);
+                let u = &self.up + &self.basis * y;
+                LpOutcome::Solved {
+                    u: u.iter().copied().collect(),
+                    z: 0.0,
+                }
+            }
+            Err(e) => e,
         }
     }
 
@@ -394,6 +417,77 @@ impl<'a> Lp<'a> {
     }
 }
 
+/// Solves `min q.x` s.t. `A x <= b` (A dense, every entry stored so that a cached solver of the
+/// same size takes new values in place).
+fn clarabel_lp(
+    dense: &DMatrix<f64>,
+    b: &[f64],
+    q: &[f64],
+    cache: &mut SolverCache,
+) -> Result<Vec<f64>, LpOutcome> {
+    let (m, nvar) = dense.shape();
+    let nzval: Vec<f64> = dense.as_slice().to_vec(); // column-major
+    let reuse = matches!(&cache.solver, Some((mm, nn, _)) if *mm == m && *nn == nvar);
+    if reuse {
+        if let Some((_, _, solver)) = cache.solver.as_mut() {
+            if solver.update_A(&nzval).is_err()
+                || solver.update_b(&b.to_vec()).is_err()
+                || solver.update_q(&q.to_vec()).is_err()
+            {
+                cache.solver = None;
+            }
+        }
+    } else {
+        cache.solver = None;
+    }
+    if cache.solver.is_none() {
+        let colptr: Vec<usize> = (0..=nvar).map(|j| j * m).collect();
+        let rowval: Vec<usize> = (0..nvar).flat_map(|_| 0..m).collect();
+        let a = CscMatrix::new(m, nvar, colptr, rowval, nzval);
+        let p = CscMatrix::<f64>::zeros((nvar, nvar));
+        let cones = [SupportedConeT::NonnegativeConeT(m)];
+        let settings = match DefaultSettingsBuilder::default()
+            .verbose(false)
+            .tol_gap_abs(1e-9)
+            .tol_gap_rel(1e-9)
+            .tol_feas(1e-9)
+            .equilibrate_enable(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .max_iter(100)
+            .build()
+        {
+            Ok(s) => s,
+            Err(e) => return Err(LpOutcome::Failed(format!("solver settings: {e:?}"))),
+        };
+        match DefaultSolver::new(&p, q, &a, b, &cones, settings) {
+            Ok(s) => cache.solver = Some((m, nvar, s)),
+            Err(e) => return Err(LpOutcome::Failed(format!("solver set-up: {e:?}"))),
+        }
+    }
+    let Some((_, _, solver)) = cache.solver.as_mut() else {
+        return Err(LpOutcome::Failed("no solver".into()));
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    match sol.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+            if sol.x.iter().any(|x| !x.is_finite()) {
+                return Err(LpOutcome::Failed(
+                    "the LP solver returned non-finite values".into(),
+                ));
+            }
+            Ok(sol.x.clone())
+        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            Err(LpOutcome::Infeasible)
+        }
+        other => Err(LpOutcome::Failed(format!(
+            "the LP solver stopped with status {other:?}"
+        ))),
+    }
+}
+
 impl TorqueOptimiser {
     /// A new optimiser. The motors' limit is `geometry.max_wheel_torque_nm`.
     pub fn new(
@@ -411,6 +505,7 @@ impl TorqueOptimiser {
             last_ratio: None,
             last_normal: None,
             cache: SolverCache::default(),
+            refine_cache: SolverCache::default(),
         })
     }
 
@@ -563,6 +658,19 @@ impl TorqueOptimiser {
         self.last_ratio = Some(ratio);
         let v = model.variant;
         let mut u = u;
+        let mut ratio = ratio;
+        if self.settings.refine {
+            solves += 1;
+            if let LpOutcome::Solved { u: refined, .. } =
+                lp.refine(ratio * (1.0 + 1e-8) + 1e-10, &mut self.refine_cache)
+            {
+                let r = lp.ratio(&refined);
+                if r.is_finite() && r <= ratio + 1e-7 {
+                    u = refined;
+                    ratio = ratio.max(r);
+                }
+            }
+        }
         for i in (0..N_WHEELS).filter(|i| !state.in_contact[*i]) {
             for c in lp.tangential(i).into_iter().chain([v.normal_col(i), v.torque_col(i)]) {
                 u[c] = 0.0;
@@ -681,7 +789,7 @@ mod tests {
         let warm = opt.solve(&slope_state(-0.201)).unwrap();
         assert!(cold.ok() && warm.ok());
         assert!(
-            warm.lp_solves <= cold.lp_solves && warm.lp_solves <= 3,
+            warm.lp_solves <= cold.lp_solves && warm.lp_solves <= 4,
             "warm {} cold {}",
             warm.lp_solves,
             cold.lp_solves
