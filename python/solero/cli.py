@@ -24,6 +24,15 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0, help="base seed (default: %(default)s)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     sub.add_parser("experiments", help="list the registered experiments and the paper's claims")
+    w = sub.add_parser("sweep", help="the Sect. 4 grid: terrain x friction x controller x seed (resumable)")
+    w.add_argument("--out", default="solero-sweep", metavar="DIR", help="results folder (default: %(default)s)")
+    w.add_argument("--terrains", nargs="+", default=["hills", "rocks"], help="hills, rocks, stepNN (NN cm)")
+    w.add_argument("--frictions", nargs="+", type=float, default=[1.0, 0.8, 0.6, 0.4, 0.3])
+    w.add_argument("--controllers", nargs="+", default=["predictive", "reactive"])
+    w.add_argument("--seeds", nargs="+", type=int, default=[0])
+    w.add_argument("--distance", type=float, default=3.5, help="metres per run (default: %(default)s)")
+    w.add_argument("--workers", type=int, default=2, help="local processes (default: %(default)s)")
+    w.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:port)")
     return p
 
 
@@ -46,6 +55,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             print(f"Report: {args.out}/index.html (also report.md, metrics.json)")
             return 1 if failed else 0
+        if args.command == "sweep":
+            from .sweep import grid, run_sweep
+
+            cells = grid(args.terrains, args.frictions, args.controllers, args.seeds, args.distance)
+
+            def report(done: int, total: int, cell) -> None:  # noqa: ANN001
+                print(f"[{done}/{total}] {cell.key}", flush=True)
+
+            r = run_sweep(cells, args.out, workers=args.workers, scheduler=args.scheduler, progress=report)
+            print(f"{len(r['ran'])} cell(s) run, {len(r['skipped'])} already done; table: {r['table']}")
+            return 0
         if args.command == "experiments":
             from .experiments import PAPER_CLAIMS, registry
 
