@@ -178,25 +178,33 @@ def _model_parts(path: str | None) -> tuple[PartMasses, np.ndarray, np.ndarray]:
 
 
 def _spring_table(model) -> tuple[np.ndarray, np.ndarray]:
-    """``tau(q) = -dV/dq`` of the fork spring, ``V = k (l - l0)^2 / 2``, over the fork's travel, the
-    four-bar closed by Newton's method on the loop constraint at every angle."""
+    """``tau(q) = -dV/dq`` over the fork's travel, the four-bar closed by Newton's method on the
+    loop constraint at every angle: ``V`` is the spring's ``k (l - l0)^2 / 2`` plus the weight of
+    every fork part at the level pose, less the weight that the model lumps at the front wheel
+    centre (``PartMasses.fork_kg``, which the model adds back with the attitude)."""
     import mujoco
 
     data = mujoco.MjData(model)
 
-    def jid(name: str) -> int:
-        return int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)])
+    def ident(kind: mujoco.mjtObj, name: str) -> int:
+        i = mujoco.mj_name2id(model, kind, name)
+        if i < 0:
+            raise InputError(f"model: expected a {kind.name.removeprefix('mjOBJ_').lower()} named {name!r}")
+        return i
 
-    def sid(name: str) -> int:
-        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+    def jid(name: str) -> int:
+        return int(model.jnt_qposadr[ident(mujoco.mjtObj.mjOBJ_JOINT, name)])
 
     qu, ql, qc = jid("fork_upper"), jid("fork_lower"), jid("fork_coupler")
-    s1, s2 = sid("fork_lower_pin"), sid("fork_pin_lower")
-    t = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, "fork_spring")
+    s1 = ident(mujoco.mjtObj.mjOBJ_SITE, "fork_lower_pin")
+    s2 = ident(mujoco.mjtObj.mjOBJ_SITE, "fork_pin_lower")
+    t = ident(mujoco.mjtObj.mjOBJ_TENDON, "fork_spring")
     k, l0 = float(model.tendon_stiffness[t]), float(model.tendon_lengthspring[t][0])
-    j = int(np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE)[0])
-    lo, hi = model.jnt_range[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "fork_upper")]
-    del j
+    lo, hi = model.jnt_range[ident(mujoco.mjtObj.mjOBJ_JOINT, "fork_upper")]
+    parts = [ident(mujoco.mjtObj.mjOBJ_BODY, b) for b in ("fork_upper", "fork_lower", "fork", "steer_front", "wheel_front")]
+    lumped = sum(float(model.body_mass[b]) for b in parts[2:])
+    wheel = parts[-1]
+    g = 9.81
 
     def residual(x: np.ndarray) -> np.ndarray:
         data.qpos[ql], data.qpos[qc] = x
@@ -204,7 +212,7 @@ def _spring_table(model) -> tuple[np.ndarray, np.ndarray]:
         d = data.site_xpos[s1] - data.site_xpos[s2]
         return np.array([d[0], d[2]])
 
-    def length(q: float, x: np.ndarray) -> tuple[float, np.ndarray]:
+    def energy(q: float, x: np.ndarray) -> tuple[float, np.ndarray]:
         data.qpos[qu] = q
         for _ in range(30):
             r = residual(x)
@@ -218,17 +226,18 @@ def _spring_table(model) -> tuple[np.ndarray, np.ndarray]:
             x = x - np.linalg.solve(jac, r)
         residual(x)
         mujoco.mj_tendon(model, data)
-        return float(data.ten_length[t]), x
+        spring = 0.5 * k * (float(data.ten_length[t]) - l0) ** 2
+        weight = g * sum(float(model.body_mass[b]) * float(data.xipos[b][2]) for b in parts)
+        return spring + weight - g * lumped * float(data.xpos[wheel][2]), x
 
     grid = np.linspace(lo + 1e-3, hi - 1e-3, 121)
-    lengths = np.empty_like(grid)
+    v = np.empty_like(grid)
     start = int(np.argmin(np.abs(grid)))
     for order in (range(start, len(grid)), range(start, -1, -1)):
         x = np.zeros(2)
         for i in order:
-            lengths[i], x = length(float(grid[i]), x)
-    dl = np.gradient(lengths, grid)
-    return grid, -k * (lengths - l0) * dl
+            v[i], x = energy(float(grid[i]), x)
+    return grid, -np.gradient(v, grid)
 
 
 def part_masses(model_path: str | None = None) -> PartMasses:
@@ -237,9 +246,10 @@ def part_masses(model_path: str | None = None) -> PartMasses:
 
 
 def fork_spring_torque(fork: float, model_path: str | None = None) -> float:
-    """The fork spring's generalised force on the fork angle ``fork`` (rad), N·m, interpolated in a
-    table computed once from the MuJoCo model's spring and four-bar (positive: the front wheel is
-    pushed down)."""
+    """The fork spring's generalised force on the fork angle ``fork`` (rad), N·m, with the weight of
+    the fork's links and the part of the coupler's weight that the model's lumped mass misses (at
+    the level pose), interpolated in a table computed once from the MuJoCo model's spring and
+    four-bar (positive: the front wheel is pushed down)."""
     if not (isinstance(fork, (int, float, np.floating)) and math.isfinite(fork)):
         raise InputError(f"fork: expected a finite fork angle (rad), got {fork!r}")
     _, q, tau = _model_parts(None if model_path is None else str(model_path))
@@ -419,8 +429,11 @@ class PredictiveController:
             command, whichever is larger; plus 3 cm/s) is taken as carrying no load that cycle.
         wheel_damping: viscous torque per rad/s of a wheel's deviation from its kinematic set point,
             N·m·s/rad: the back-EMF damping of a DC motor in a voltage-driven current loop. Small
-            (0.03: 0.015 N·m at 0.5 rad/s) next to the optimal torques, it keeps an unloaded wheel
+            (0.1: 0.05 N·m at 0.5 rad/s) next to the optimal torques, it keeps an unloaded wheel
             from spinning up; 0 gives pure torque control.
+        torque_filter_s: time constant of a low-pass filter on the optimal torques, s (the
+            optimum jumps between vertices from one cycle to the next; unfiltered, the jumps excite
+            the wheels on slippery ground).
 
     Attributes (after each cycle): ``last`` (the :class:`TorqueResult`), ``solve_times`` (s).
     """
@@ -437,7 +450,8 @@ class PredictiveController:
         contact_filter_s: float = 0.2,
         contacts: str = "odometry",
         spin_factor: float = 1.5,
-        wheel_damping: float = 0.03,
+        wheel_damping: float = 0.1,
+        torque_filter_s: float = 0.3,
     ) -> None:
         self.kp, self.ki, self.kd = _check_gain("kp", kp), _check_gain("ki", ki), _check_gain("kd", kd)
         self.rate_hz = _check_gain("rate_hz", rate_hz, positive=True)
@@ -448,6 +462,7 @@ class PredictiveController:
         self.contacts = contacts
         self.spin_factor = _check_gain("spin_factor", spin_factor, positive=True)
         self.wheel_damping = _check_gain("wheel_damping", wheel_damping)
+        self.torque_filter_s = _check_gain("torque_filter_s", torque_filter_s)
         if variant not in VARIANTS:
             raise InputError(f"variant: expected 'paper' or 'full3d', got {variant!r}")
         self.variant = variant
@@ -465,6 +480,7 @@ class PredictiveController:
         self._last_error: float | None = None
         self._speed = 0.0
         self._contact = np.zeros(6)
+        self._tau_opt: np.ndarray | None = None
         self.last: TorqueResult | None = None
         self.solve_times = []
         self.flags = {}
@@ -537,7 +553,9 @@ class PredictiveController:
         share = normal / n_m if n_m > 0 else np.ones(6)
         w_ref, s_front, s_rear = _core.wheel_setpoints(g, u.speed, u.curvature)
         damping = -self.wheel_damping * (u.wheel_speed - np.asarray(w_ref))
-        torque = np.where(free, 0.0, res.torques + share * m_c) + damping
+        c = u.dt / (self.torque_filter_s + u.dt) if u.dt > 0 else 1.0
+        self._tau_opt = res.torques.copy() if self._tau_opt is None else self._tau_opt + c * (res.torques - self._tau_opt)
+        torque = np.where(free, 0.0, self._tau_opt + share * m_c) + damping
         torque = np.clip(torque, -tau_max, tau_max)
         return ControlOutput(torque, np.array([s_front, s_rear]))
 

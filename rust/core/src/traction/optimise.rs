@@ -612,7 +612,11 @@ impl TorqueOptimiser {
                     if best.as_ref().is_none_or(|(_, b)| achieved < *b) {
                         best = Some((u, achieved));
                     }
-                    if z.abs() <= tol || (z < 0.0 && achieved >= rho - 1e-13) {
+                    // Upper bound: `achieved`. Lower bound: some wheel has |T*| - rho N* >= z s, so
+                    // rho* >= rho + z max(s / N*); near convergence s (the last normal forces) is
+                    // within a few per cent of N*: take 1.1 for the factor.
+                    let gap = achieved - (rho + 1.1 * z.min(0.0));
+                    if z.abs() <= tol || (z < 0.0 && gap <= 10.0 * tol) {
                         converged = true;
                         break;
                     }
