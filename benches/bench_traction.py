@@ -28,7 +28,7 @@ from solero import traction as tr
 from solero.sim import load_geometry
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from test_traction import scipy_optimum  # noqa: E402  (the reference formulation, one definition)
+from test_traction import scipy_optimum  # the reference formulation, defined once
 
 
 def states(n: int) -> list[tr.TractionState]:
@@ -78,8 +78,12 @@ def main() -> int:
         if np.isfinite(ratios[i]):
             diffs.append(abs(ref - ratios[i]))
     med, med_in, med_ref = statistics.median(wall), statistics.median(inner), statistics.median(ref_wall)
-    print(f"solero (warm-started, from Python) median {med * 1e6:8.1f} µs per cycle  (Rust inside: {med_in * 1e6:.1f} µs)")
-    print(f"  LPs per cycle: median {statistics.median(lps):.0f}, mean {np.mean(lps):.2f}; optimal in {np.isfinite(ratios).mean() * 100:.0f} % of cycles")
+    print(
+        f"solero (warm-started, from Python) median {med * 1e6:8.1f} µs per cycle  (Rust inside: {med_in * 1e6:.1f} µs)"
+    )
+    print(
+        f"  LPs per cycle: median {statistics.median(lps):.0f}, mean {np.mean(lps):.2f}; optimal in {np.isfinite(ratios).mean() * 100:.0f} % of cycles"
+    )
     print(f"scipy HiGHS bisection            median {med_ref * 1e6:8.1f} µs per cycle ({len(ref_wall)} cycles)")
     print(f"ratio scipy/solero: {med_ref / med:.1f}x; largest |ratio difference| {max(diffs):.2e}")
     return 0

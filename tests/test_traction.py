@@ -230,7 +230,10 @@ def test_fork_spring_pushes_the_front_wheel_down(geometry):
 @pytest.mark.parametrize("name", ["predictive", "reactive"])
 def test_controllers_drive_the_rover(name):
     rover = Rover(Terrain.hills(seed=2, amplitude=0.03, friction=0.8), controller=name)
-    assert type(rover.controller).__name__ == {"predictive": "PredictiveController", "reactive": "ReactiveController"}[name]
+    assert (
+        type(rover.controller).__name__
+        == {"predictive": "PredictiveController", "reactive": "ReactiveController"}[name]
+    )
     log = rover.drive([(0.6, 0.0)], speed=0.1, timeout=20)
     assert log.meta["completed"], log.meta["reason"]
     assert log.truth.positions[-1, 0] > 0.55

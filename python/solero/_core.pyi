@@ -282,3 +282,76 @@ class InformationFilter:
         Raises:
             InputError: wrong shapes, NaN, a noise or innovation covariance not positive definite.
         """
+
+# ---------------------------------------------------------------------------- traction (Sect. 4)
+
+class TorqueOptimizer:
+    """The slip-minimising torque optimiser of the paper's Sect. 4 (Eq. 1-2): among the torques that
+    keep static equilibrium (``M U = R``), ``N_i >= 0`` and ``|tau_i| <= max_wheel_torque_nm``,
+    those minimising ``max_i |T_i| / N_i``, by a Dinkelbach-type iteration of LPs (clarabel),
+    warm-started between calls, with a second LP that picks the least total traction among the
+    optimal sets (``refine``). Use ``solero.traction.TorqueOptimizer`` for the dataclass API.
+
+    Raises:
+        InputError: an unknown variant, bad masses (negative, non-finite, parts heavier than the
+            whole) or settings.
+    """
+
+    def __init__(
+        self,
+        geometry: RoverGeometry,
+        *,
+        total_kg: float | None = None,
+        centre_of_mass: list[float] | None = None,
+        carrier_kg: float = 0.0,
+        fork_kg: float = 0.0,
+        variant: str = "paper",
+        max_lp_solves: int = 30,
+        tolerance: float = 1e-8,
+        normal_cap: float = 5.0,
+        warm_start: bool = True,
+        refine: bool = True,
+    ) -> None: ...
+    def model(
+        self,
+        *,
+        bogie: list[float],
+        fork: float,
+        steering: list[float],
+        roll: float,
+        pitch: float,
+        contact_angle: list[float],
+        in_contact: list[bool] | None = None,
+        fork_spring_torque_nm: float = 0.0,
+    ) -> dict[str, object]:
+        """``M (15, n)``, ``R (15,)``, per wheel ``wheel_centre``, ``contact_point``, ``tangent``,
+        ``normal``, ``axle`` ``(6, 3)`` (body frame, m) and ``weight_n`` at a state (rad, N·m).
+
+        Raises:
+            InputError: wrong lengths, NaN, angles out of range.
+        """
+    def solve(
+        self,
+        *,
+        bogie: list[float],
+        fork: float,
+        steering: list[float],
+        roll: float,
+        pitch: float,
+        contact_angle: list[float],
+        in_contact: list[bool] | None = None,
+        fork_spring_torque_nm: float = 0.0,
+    ) -> dict[str, object]:
+        """The optimum at a state: ``torques``, ``traction``, ``normal``, ``lateral`` ``(6,)``,
+        ``unknowns`` ``(n,)``, ``ratio``, ``ok``, ``flag`` (``"optimal"``, ``"lifted_wheel"``,
+        ``"infeasible"``, ``"solver_failed"``), ``reason``, ``lp_solves``, ``solve_time_s``. A
+        fallback has zero torques and an infinite ratio, never NaN.
+
+        Raises:
+            InputError: wrong lengths, NaN, angles out of range.
+        """
+    def reset(self) -> None:
+        """Forgets the warm start."""
+    @property
+    def variant(self) -> str:
+        """``"paper"`` (20 unknowns) or ``"full3d"`` (24)."""

@@ -60,8 +60,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             cells = grid(args.terrains, args.frictions, args.controllers, args.seeds, args.distance)
 
-            def report(done: int, total: int, cell) -> None:  # noqa: ANN001
-                print(f"[{done}/{total}] {cell.key}", flush=True)
+            def report(done: int, total: int, cell: object) -> None:
+                print(f"[{done}/{total}] {cell.key}", flush=True)  # type: ignore[attr-defined]
 
             r = run_sweep(cells, args.out, workers=args.workers, scheduler=args.scheduler, progress=report)
             print(f"{len(r['ran'])} cell(s) run, {len(r['skipped'])} already done; table: {r['table']}")

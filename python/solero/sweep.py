@@ -72,7 +72,12 @@ def grid(
     """
     from .experiments.traction import surface
 
-    for name, axis in (("terrains", terrains), ("frictions", frictions), ("controllers", controllers), ("seeds", seeds)):
+    for name, axis in (
+        ("terrains", terrains),
+        ("frictions", frictions),
+        ("controllers", controllers),
+        ("seeds", seeds),
+    ):
         if len(axis) == 0:
             raise InputError(f"{name}: expected at least one value")
     for t in terrains:

@@ -26,12 +26,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _core
 from ._validate import float_array
 from .errors import InputError
+
+if TYPE_CHECKING:  # the simulator imports this module: no import cycle at run time
+    from .sim.control import ControlInput, ControlOutput
 
 __all__ = [
     "PartMasses",
@@ -201,7 +205,9 @@ def _spring_table(model) -> tuple[np.ndarray, np.ndarray]:
     t = ident(mujoco.mjtObj.mjOBJ_TENDON, "fork_spring")
     k, l0 = float(model.tendon_stiffness[t]), float(model.tendon_lengthspring[t][0])
     lo, hi = model.jnt_range[ident(mujoco.mjtObj.mjOBJ_JOINT, "fork_upper")]
-    parts = [ident(mujoco.mjtObj.mjOBJ_BODY, b) for b in ("fork_upper", "fork_lower", "fork", "steer_front", "wheel_front")]
+    parts = [
+        ident(mujoco.mjtObj.mjOBJ_BODY, b) for b in ("fork_upper", "fork_lower", "fork", "steer_front", "wheel_front")
+    ]
     lumped = sum(float(model.body_mass[b]) for b in parts[2:])
     wheel = parts[-1]
     g = 9.81
@@ -485,7 +491,7 @@ class PredictiveController:
         self.solve_times = []
         self.flags = {}
 
-    def __call__(self, u):  # noqa: ANN001, ANN204  (ControlInput -> ControlOutput)
+    def __call__(self, u: ControlInput) -> ControlOutput:
         from .sim.control import ControlOutput
 
         if self._geometry is None:
@@ -554,7 +560,9 @@ class PredictiveController:
         w_ref, s_front, s_rear = _core.wheel_setpoints(g, u.speed, u.curvature)
         damping = -self.wheel_damping * (u.wheel_speed - np.asarray(w_ref))
         c = u.dt / (self.torque_filter_s + u.dt) if u.dt > 0 else 1.0
-        self._tau_opt = res.torques.copy() if self._tau_opt is None else self._tau_opt + c * (res.torques - self._tau_opt)
+        self._tau_opt = (
+            res.torques.copy() if self._tau_opt is None else self._tau_opt + c * (res.torques - self._tau_opt)
+        )
         torque = np.where(free, 0.0, self._tau_opt + share * m_c) + damping
         torque = np.clip(torque, -tau_max, tau_max)
         return ControlOutput(torque, np.array([s_front, s_rear]))
@@ -591,7 +599,7 @@ class ReactiveController:
         self._scale = np.ones(6)
         self.corrections = np.zeros(6, int)
 
-    def __call__(self, u):  # noqa: ANN001, ANN204
+    def __call__(self, u: ControlInput) -> ControlOutput:
         from .sim.control import ControlOutput
 
         if self._geometry is None:

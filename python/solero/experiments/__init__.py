@@ -126,7 +126,11 @@ class Experiment:
 _REGISTRY: dict[str, Experiment] = {}
 
 #: Modules that register experiments, imported by :func:`load_all`. Each paper section adds its own.
-EXPERIMENT_MODULES: tuple[str, ...] = ("solero.experiments.rover", "solero.experiments.odometry")
+EXPERIMENT_MODULES: tuple[str, ...] = (
+    "solero.experiments.rover",
+    "solero.experiments.odometry",
+    "solero.experiments.traction",
+)
 
 
 def register(experiment: Experiment) -> Experiment:
@@ -191,7 +195,7 @@ PAPER_CLAIMS: tuple[Claim, ...] = (
         "S4.low_friction",
         "Sect. 4",
         "The advantage of predictive (torque) control grows as the friction coefficient gets lower.",
-        "traction_friction_sweep",
+        "traction_slip",
     ),
     Claim(
         "S4.climbing",

@@ -257,7 +257,8 @@ def slip_claims(cells: list[dict]) -> tuple[list[ClaimResult], list[dict]]:
     less = [p["mean_slip"]["predictive"] < p["mean_slip"]["reactive"] for p in valid]
     text = ", ".join(
         f"{p['terrain']} μ={p['friction']:g}: {p['mean_slip']['predictive'] * 100:.2f} vs "
-        f"{p['mean_slip']['reactive'] * 100:.2f} %" + ("" if p["valid"] else f" (invalid, gap {p['final_gap_m']:.2f} m)")
+        f"{p['mean_slip']['reactive'] * 100:.2f} %"
+        + ("" if p["valid"] else f" (invalid, gap {p['final_gap_m']:.2f} m)")
         for p in pairs
     )
     c1 = ClaimResult(
@@ -335,7 +336,11 @@ def run_climbing(ctx: Context) -> ExperimentResult:
         row = {"height_cm": h}
         for c in ("predictive", "reactive"):
             cell = drive_cell(f"step{h}", friction, c, ctx.seed, 2.0)
-            row[c] = {"climbed": bool(cell["final_x"] > 1.5), "final_x": cell["final_x"], "mean_slip": cell["mean_slip"]}
+            row[c] = {
+                "climbed": bool(cell["final_x"] > 1.5),
+                "final_x": cell["final_x"],
+                "mean_slip": cell["mean_slip"],
+            }
         rows.append(row)
     only_pred = [r["height_cm"] for r in rows if r["predictive"]["climbed"] and not r["reactive"]["climbed"]]
     only_reac = [r["height_cm"] for r in rows if r["reactive"]["climbed"] and not r["predictive"]["climbed"]]

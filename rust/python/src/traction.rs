@@ -13,12 +13,9 @@ use solero_core::traction::{
 
 fn fixed<const N: usize>(v: Vec<f64>, name: &str, py: Python<'_>) -> PyResult<[f64; N]> {
     let n = v.len();
-    let out: [f64; N] = v.try_into().map_err(|_| {
-        input_error(
-            py,
-            format!("{name}: expected {N} values, got {n}"),
-        )
-    })?;
+    let out: [f64; N] = v
+        .try_into()
+        .map_err(|_| input_error(py, format!("{name}: expected {N} values, got {n}")))?;
     if out.iter().any(|x| !x.is_finite()) {
         return Err(input_error(
             py,
@@ -44,9 +41,8 @@ fn state(
         None => [true; N_WHEELS],
         Some(v) => {
             let n = v.len();
-            v.try_into().map_err(|_| {
-                input_error(py, format!("in_contact: expected 6 booleans, got {n}"))
-            })?
+            v.try_into()
+                .map_err(|_| input_error(py, format!("in_contact: expected 6 booleans, got {n}")))?
         }
     };
     for (name, v) in [

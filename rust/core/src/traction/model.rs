@@ -206,7 +206,12 @@ impl TractionState {
             .iter()
             .chain(&self.steering)
             .chain(&self.contact_angle)
-            .chain([&self.fork, &self.roll, &self.pitch, &self.fork_spring_torque_nm]);
+            .chain([
+                &self.fork,
+                &self.roll,
+                &self.pitch,
+                &self.fork_spring_torque_nm,
+            ]);
         if scalars.clone().any(|v| !v.is_finite()) {
             return Err(TractionError::Invalid {
                 name: "state".into(),
@@ -493,8 +498,7 @@ mod tests {
             fork_kg: 0.0,
             ..PartMasses::from_geometry(&g)
         };
-        let model =
-            quasi_static_model(&g, &ms, &TractionState::default(), Variant::Paper).unwrap();
+        let model = quasi_static_model(&g, &ms, &TractionState::default(), Variant::Paper).unwrap();
         // Bogie rows force equal normal forces on each bogie's two wheels; the fork row (no spring,
         // no traction) forces N_front = 0 unless the spring holds it: put the load on the bogies and
         // the rear wheel so that moments about O balance.
@@ -517,8 +521,10 @@ mod tests {
     #[test]
     fn bad_states_are_refused_by_name() {
         let g = shrimp();
-        let mut s = TractionState::default();
-        s.pitch = f64::NAN;
+        let s = TractionState {
+            pitch: f64::NAN,
+            ..Default::default()
+        };
         assert!(quasi_static_model(&g, &masses(), &s, Variant::Paper).is_err());
         let mut s = TractionState::default();
         s.contact_angle[2] = 2.0;

@@ -33,10 +33,10 @@ use super::model::{quasi_static_model, PartMasses, QuasiStaticModel, TractionSta
 use super::TractionError;
 use crate::rover::{RoverGeometry, N_WHEELS, WHEEL_NAMES};
 use clarabel::algebra::CscMatrix;
-use nalgebra::{DMatrix, DVector};
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use nalgebra::{DMatrix, DVector};
 use std::time::Instant;
 
 /// Settings of the optimiser. `tolerance` is on the scaled LP's optimum `z`, which has the
@@ -195,6 +195,12 @@ struct Lp<'a> {
     basis: DMatrix<f64>,
 }
 
+/// A sparse row over `U`: (column, coefficient) pairs.
+type Terms = Vec<(usize, f64)>;
+
+/// A row of the refine LP: terms over `U`, an optional (epigraph index, coefficient), the bound.
+type RefineRow = (Terms, Option<(usize, f64)>, f64);
+
 enum LpOutcome {
     Solved { u: Vec<f64>, z: f64 },
     Infeasible,
@@ -289,7 +295,7 @@ impl<'a> Lp<'a> {
         let k = self.basis.ncols();
         let nvar = k + 1;
         // Inequalities a . U + c z <= b, as (sparse a over U, c, b).
-        let mut ineq: Vec<(Vec<(usize, f64)>, f64, f64)> = Vec::new();
+        let mut ineq: Vec<(Terms, f64, f64)> = Vec::new();
         for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
             let ncol = v.normal_col(i);
             for c in self.tangential(i) {
@@ -347,7 +353,7 @@ impl<'a> Lp<'a> {
             .collect();
         let nvar = k + tang.len();
         // Rows over U plus the epigraph variables t_j: (a over U, (j, coef) over t, b).
-        let mut ineq: Vec<(Vec<(usize, f64)>, Option<(usize, f64)>, f64)> = Vec::new();
+        let mut ineq: Vec<RefineRow> = Vec::new();
         for (j, &(c, i)) in tang.iter().enumerate() {
             let ncol = v.normal_col(i);
             for sgn in [1.0, -1.0] {
@@ -579,9 +585,15 @@ impl TorqueOptimiser {
             Ok(lp) => lp,
             Err(no_solution) => {
                 let (status, reason) = if no_solution {
-                    (Status::Infeasible, "the equilibrium equations have no solution for the wheels in contact")
+                    (
+                        Status::Infeasible,
+                        "the equilibrium equations have no solution for the wheels in contact",
+                    )
                 } else {
-                    (Status::SolverFailed, "the SVD of the equilibrium equations failed")
+                    (
+                        Status::SolverFailed,
+                        "the SVD of the equilibrium equations failed",
+                    )
                 };
                 return Ok(self.fallback(state, status, reason.into(), 0, start));
             }
@@ -676,7 +688,11 @@ impl TorqueOptimiser {
             }
         }
         for i in (0..N_WHEELS).filter(|i| !state.in_contact[*i]) {
-            for c in lp.tangential(i).into_iter().chain([v.normal_col(i), v.torque_col(i)]) {
+            for c in lp
+                .tangential(i)
+                .into_iter()
+                .chain([v.normal_col(i), v.torque_col(i)])
+            {
                 u[c] = 0.0;
             }
         }
@@ -749,7 +765,11 @@ mod tests {
         let model = opt.model(&s).unwrap();
         let u = nalgebra::DVector::from_vec(sol.unknowns.clone());
         let res = &model.m * &u - &model.r;
-        assert!(res.amax() < 1e-6 * model.weight_n, "residual {}", res.amax());
+        assert!(
+            res.amax() < 1e-6 * model.weight_n,
+            "residual {}",
+            res.amax()
+        );
         for i in 0..N_WHEELS {
             assert!(sol.normal[i] >= -1e-9);
             assert!(sol.traction[i].abs() <= sol.ratio * sol.normal[i] + 1e-7);
@@ -774,7 +794,8 @@ mod tests {
         let sol = opt.solve(&s).unwrap();
         assert!(sol.ok(), "{}", sol.reason);
         let model = opt.model(&s).unwrap();
-        let lp = Lp::new(&model, [true; 6], 0.754, 5.0 * model.weight_n).unwrap_or_else(|_| panic!("no LP"));
+        let lp = Lp::new(&model, [true; 6], 0.754, 5.0 * model.weight_n)
+            .unwrap_or_else(|_| panic!("no LP"));
         let (mut lo, mut hi) = (0.0, 3.0);
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
@@ -819,25 +840,6 @@ mod tests {
         s.in_contact = [false; 6];
         let sol = opt.solve(&s).unwrap();
         assert_eq!(sol.status, Status::Infeasible);
-    }
-
-    #[test]
-    #[ignore]
-    fn timing() {
-        let mut opt = optimiser();
-        let mut times = Vec::new();
-        let mut lps = 0;
-        for k in 0..400 {
-            let mut s = slope_state(-0.2 + 0.001 * (k as f64 / 10.0).sin());
-            for i in 0..6 {
-                s.contact_angle[i] = 0.05 * ((i as f64) + k as f64 / 20.0).sin();
-            }
-            let sol = opt.solve(&s).unwrap();
-            times.push(sol.solve_time_s);
-            lps += sol.lp_solves;
-        }
-        times.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        eprintln!("median {} us, {} LPs/solve", times[200] * 1e6, lps as f64 / 400.0);
     }
 
     #[test]
