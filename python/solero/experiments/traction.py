@@ -329,8 +329,8 @@ def run_slip(ctx: Context) -> ExperimentResult:
 
 
 def run_climbing(ctx: Context) -> ExperimentResult:
-    heights = (10, 14) if ctx.quick else (8, 10, 12, 14, 16)
-    friction = 0.6
+    heights = (12,) if ctx.quick else (6, 8, 10, 12, 14, 16)
+    friction = 0.8
     rows = []
     for h in heights:
         row = {"height_cm": h}
@@ -355,6 +355,33 @@ def run_climbing(ctx: Context) -> ExperimentResult:
     return ExperimentResult({"steps": rows}, [claim], [])
 
 
+def run_timing(ctx: Context) -> ExperimentResult:
+    """S4.online: the optimiser's time per cycle in the control loop against the 50 Hz period."""
+    rover = Rover(surface("hills", 0.8, ctx.seed), controller="predictive", seed=ctx.seed)
+    rover.drive([(0.6 if ctx.quick else 2.0, 0.0)], speed=0.1, timeout=40)
+    t = np.asarray(rover.controller.solve_times) * 1e6
+    period_us = 1e6 / rover.controller.rate_hz
+    med, p95 = float(np.median(t)), float(np.percentile(t, 95))
+    claim = ClaimResult(
+        "S4.online",
+        f"optimiser (Rust, clarabel) median {med:.0f} µs, 95th percentile {p95:.0f} µs per cycle, "
+        f"{med / period_us * 100:.1f} % of the {period_us / 1000:.0f} ms control period",
+        bool(p95 < 0.25 * period_us),
+        "Predictive controller over hills at 0.1 m/s; holds when the 95th percentile is under a quarter of "
+        "the control period. benches/bench_traction.py measures the same against scipy.",
+    )
+    return ExperimentResult({"median_us": med, "p95_us": p95, "cycles": int(t.size)}, [claim], [])
+
+
+register(
+    Experiment(
+        "traction_timing",
+        "Sect. 4",
+        "Optimiser time per control cycle in the loop",
+        run_timing,
+        {"speed_m_s": 0.1, "control_hz": 50},
+    )
+)
 register(
     Experiment(
         "traction_statics",
@@ -379,6 +406,6 @@ register(
         "Sect. 4",
         "Predictive vs reactive control on box steps",
         run_climbing,
-        {"heights_cm": [8, 10, 12, 14, 16], "friction": 0.6},
+        {"heights_cm": [6, 8, 10, 12, 14, 16], "friction": 0.8, "quick": {"heights_cm": [12]}},
     )
 )
