@@ -14,6 +14,7 @@ Also :func:`static_check`, used by the tests, and :func:`drive_cell`, one run of
 from __future__ import annotations
 
 import math
+import warnings
 
 import matplotlib
 
@@ -185,11 +186,16 @@ def surface(name: str, friction: float, seed: int = 0) -> Terrain:
 
 def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, distance_m: float = 3.5) -> dict:
     """One run: ``controller`` drives ``distance_m`` straight ahead over ``surface(terrain,
-    friction, seed)`` at 0.1 m/s. Returns the numbers of the table and the slip series."""
+    friction, seed)`` at 0.1 m/s. Returns the numbers of the table (slip at cruise speed;
+    ``mean_slip_per_wheel`` is -1 for a wheel never in contact) and the slip series."""
     rover = Rover(surface(terrain, friction, seed), controller=controller, seed=seed)
     log = rover.drive([(distance_m, 0.0)], speed=0.1, timeout=distance_m / 0.1 * 1.8 + 10)
     w = log.wheels
-    contact = w.in_contact
+    # Slip counts where a wheel touches the ground while the rover is commanded its cruise speed:
+    # the final slow-down to the goal makes the slip ratio's denominator tiny (|s| -> 1 on
+    # millimetres), which says nothing about traction.
+    cruise = np.asarray(log.commands.speed) >= 0.095
+    contact = w.in_contact & cruise[:, None]
     slip = np.where(contact, np.abs(w.slip), np.nan)
     pos = log.truth.positions
     travelled = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pos[:, :2], axis=0), axis=1))])
@@ -197,6 +203,10 @@ def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, di
     enc = log.encoders.wheel_angle
     torque = log.commands.torque
     work = np.sum(np.clip(torque[:-1] * np.diff(enc, axis=0), 0, None))
+    with warnings.catch_warnings():  # a wheel that never touched: NaN, on purpose
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean_slip, peak_slip = float(np.nanmean(slip)), float(np.nanmax(slip))
+        per_wheel = np.nanmean(slip, axis=0)
     cell = {
         "terrain": terrain,
         "friction": float(friction),
@@ -206,9 +216,9 @@ def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, di
         "final_x": float(pos[-1, 0]),
         "final_y": float(pos[-1, 1]),
         "distance_m": float(travelled[-1]),
-        "mean_slip": float(np.nanmean(slip)),
-        "peak_slip": float(np.nanmax(slip)),
-        "mean_slip_per_wheel": np.nanmean(slip, axis=0).tolist(),
+        "mean_slip": mean_slip,
+        "peak_slip": peak_slip,
+        "mean_slip_per_wheel": np.nan_to_num(per_wheel, nan=-1.0).tolist(),
         "energy_j": float(work),
         "duration_s": float(log.truth.t[-1] - log.truth.t[0]),
     }
@@ -265,8 +275,8 @@ def slip_claims(cells: list[dict]) -> tuple[list[ClaimResult], list[dict]]:
         "S4.predictive_less_slip",
         f"mean slip predictive vs reactive — {text}; lower in {sum(less)}/{len(valid)} valid experiments",
         (all(less) if valid else None),
-        "Straight 3.5 m at 0.1 m/s (quick: shorter) over solero.sim 3D surfaces; slip = |s| of each wheel "
-        "in contact, averaged over wheels and time; valid when the final positions are within 0.1 m.",
+        "Straight 3.5 m at 0.1 m/s (quick: 1.2 m) over solero.sim 3D surfaces; slip = |s| of each wheel "
+        "in contact at cruise speed, averaged over wheels and time; valid when the final positions are within 0.1 m.",
     )
     # Advantage against friction: the mean advantage per friction (over terrains and seeds).
     fr = sorted({p["friction"] for p in pairs}, reverse=True)
