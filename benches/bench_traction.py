@@ -58,7 +58,14 @@ def main() -> int:
     geom = load_geometry()
     seq = states(args.cycles)
     print(f"solero {solero.__version__}; {platform.machine()}, {os.cpu_count()} cores; {args.cycles} cycles")
-    opt = tr.TorqueOptimizer(geom)
+    for variant in ("paper", "full3d"):
+        bench(geom, seq, variant, args.scipy_cycles)
+    return 0
+
+
+def bench(geom: solero.RoverGeometry, seq: list[tr.TractionState], variant: str, scipy_cycles: int) -> None:
+    opt = tr.TorqueOptimizer(geom, variant=variant)
+    print(f"[variant {variant!r}]")
     wall, inner, lps, ratios = [], [], [], []
     for s in seq:
         t0 = time.perf_counter()
@@ -69,11 +76,11 @@ def main() -> int:
         ratios.append(r.ratio if r.ok else np.nan)
     W = geom.mass_kg * 9.81
     ref_wall, diffs = [], []
-    step = max(1, len(seq) // args.scipy_cycles)
-    for i in range(0, len(seq), step)[: args.scipy_cycles]:
+    step = max(1, len(seq) // scipy_cycles)
+    for i in range(0, len(seq), step)[:scipy_cycles]:
         M, R = opt.model(seq[i])
         t0 = time.perf_counter()
-        ref = scipy_optimum(M, R, geom.max_wheel_torque_nm, 5.0 * W, "paper")
+        ref = scipy_optimum(M, R, geom.max_wheel_torque_nm, 5.0 * W, variant)
         ref_wall.append(time.perf_counter() - t0)
         if np.isfinite(ratios[i]):
             diffs.append(abs(ref - ratios[i]))
@@ -86,7 +93,6 @@ def main() -> int:
     )
     print(f"scipy HiGHS bisection            median {med_ref * 1e6:8.1f} µs per cycle ({len(ref_wall)} cycles)")
     print(f"ratio scipy/solero: {med_ref / med:.1f}x; largest |ratio difference| {max(diffs):.2e}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -243,7 +243,11 @@ def test_controllers_drive_the_rover(name):
         assert c.flags.get("optimal", 0) > 0.9 * sum(c.flags.values()), c.flags
 
 
-def test_oracle_controller_needs_truth():
+def test_controller_names_and_variants():
+    assert tr.make_controller("predictive").variant == "full3d"
+    assert tr.make_controller("predictive_paper").variant == "paper"
+    assert tr.make_controller("predictive_oracle").contacts == "oracle"
+    assert isinstance(tr.make_controller("reactive"), tr.ReactiveController)
     c = tr.PredictiveController(contacts="oracle")
     assert c.contacts == "oracle"
     with pytest.raises(InputError, match="contacts"):

@@ -24,7 +24,7 @@ from .errors import InputError
 
 __all__ = ["Cell", "grid", "run_sweep", "tidy_table"]
 
-CONTROLLERS = ("predictive", "predictive_oracle", "reactive")
+CONTROLLERS = ("predictive", "predictive_paper", "predictive_oracle", "reactive")
 COLUMNS = (
     "terrain",
     "friction",

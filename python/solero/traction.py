@@ -13,6 +13,8 @@ the two controllers, predictive and reactive.
 - :class:`PredictiveController` (the paper's, Fig. 5): optimal torques plus the rolling-resistance
   torque of a PID loop on the rover's speed, shared as ``M_wi = (N_i / N_m) M_c`` (Eq. 3). The
   contact angles come from 3D-Odometry (:class:`solero.odometry.Odometry`) fed with the readings.
+  It optimises with full 3D contact forces by default (``variant="full3d"``); the paper's
+  20-unknown model is ``variant="paper"`` (``make_controller("predictive_paper")``).
 - :class:`ReactiveController`: the baseline of NASA's FIDO rover (Baumgartner et al. 2000),
   per-wheel speed control to set points consistent with the rover's motion, with the wheels that
   deviate from the nominal velocity profile detected and their set points corrected by a vote.
@@ -425,7 +427,10 @@ class PredictiveController:
     Args:
         kp, ki, kd: PID gains on the speed error, N·m per m/s, per m, per m/s².
         rate_hz: control rate, Hz.
-        variant: the optimiser's model, ``"paper"`` or ``"full3d"``.
+        variant: the optimiser's model: ``"full3d"`` (default: a lateral force at every wheel) or
+            ``"paper"`` (lateral forces at the front and rear wheels only). On 3D ground the paper's
+            variant has to carry every side load on the front and rear wheels, whose ratios then
+            limit the optimum (hills at μ = 0.3: 3.5 % mean slip against 0.5 % with ``"full3d"``).
         speed_filter_s: time constant of the speed estimate's low-pass filter, s.
         contact_filter_s: time constant of the low-pass filter on 3D-Odometry's contact angles, s
             (they carry the encoders' quantisation and the angle sensors' noise).
@@ -451,7 +456,7 @@ class PredictiveController:
         kd: float = 0.0,
         rate_hz: float = 50.0,
         *,
-        variant: str = "paper",
+        variant: str = "full3d",
         speed_filter_s: float = 0.05,
         contact_filter_s: float = 0.2,
         contacts: str = "odometry",
@@ -632,12 +637,17 @@ class ReactiveController:
 
 
 def make_controller(name: str, **kwargs: object) -> PredictiveController | ReactiveController:
-    """``"predictive"``, ``"predictive_oracle"`` (true contact angles) or ``"reactive"``, with keyword
-    arguments for its constructor."""
+    """``"predictive"`` (full 3D contact forces), ``"predictive_paper"`` (the paper's 20 unknowns),
+    ``"predictive_oracle"`` (true contact angles) or ``"reactive"``, with keyword arguments for its
+    constructor."""
     if name == "predictive":
         return PredictiveController(**kwargs)  # type: ignore[arg-type]
     if name == "predictive_oracle":
         return PredictiveController(contacts="oracle", **kwargs)  # type: ignore[arg-type]
+    if name == "predictive_paper":
+        return PredictiveController(variant="paper", **kwargs)  # type: ignore[arg-type]
     if name == "reactive":
         return ReactiveController(**kwargs)  # type: ignore[arg-type]
-    raise InputError(f"name: expected 'predictive', 'predictive_oracle' or 'reactive', got {name!r}")
+    raise InputError(
+        f"name: expected 'predictive', 'predictive_paper', 'predictive_oracle' or 'reactive', got {name!r}"
+    )

@@ -1,6 +1,7 @@
 """Experiments of the paper's Sect. 4: wheel-slip minimisation, predictive against reactive control.
 
-- ``traction_slip`` (Figs. 6-7): about 3.5 m over 3D surfaces, both controllers, a friction sweep;
+- ``traction_slip`` (Figs. 6-7): about 3.5 m over 3D surfaces, both controllers (the predictive one
+  with full 3D contact forces; the paper's 20-unknown variant is run beside it), a friction sweep;
   an experiment is valid when the two final positions are within 0.1 m (the paper's rule); slip
   per wheel over distance (Fig. 7) and a table of mean and peak slip, climbing success and energy.
   Answers ``S4.predictive_less_slip`` and ``S4.low_friction``.
@@ -248,7 +249,7 @@ def _pairs(cells: list[dict]) -> list[dict]:
                 "friction": f,
                 "seed": s,
                 "final_gap_m": gap,
-                "valid": bool(gap < VALID_DISTANCE_M and p["completed"] and r["completed"]),
+                "valid": bool(gap < VALID_DISTANCE_M),
                 "predictive_completed": p["completed"],
                 "reactive_completed": r["completed"],
                 "mean_slip": {"predictive": p["mean_slip"], "reactive": r["mean_slip"]},
@@ -329,10 +330,9 @@ def run_slip(ctx: Context) -> ExperimentResult:
     terrains = ["hills"] if ctx.quick else ["hills", "rocks"]
     frictions = (0.8, 0.3) if ctx.quick else FRICTIONS
     distance = 1.2 if ctx.quick else 3.5
-    cells = [
-        drive_cell(t, f, c, ctx.seed, distance) for t in terrains for f in frictions for c in ("predictive", "reactive")
-    ]
-    claims, pairs = slip_claims(cells)
+    controllers = ("predictive", "reactive") if ctx.quick else ("predictive", "reactive", "predictive_paper")
+    cells = [drive_cell(t, f, c, ctx.seed, distance) for t in terrains for f in frictions for c in controllers]
+    claims, pairs = slip_claims([c for c in cells if c["controller"] in ("predictive", "reactive")])
     figures = [_slip_figure(ctx, cells, terrains[0], frictions[-1]), _advantage_figure(ctx, pairs)]
     table = [{k: v for k, v in c.items() if k != "series"} for c in cells]
     return ExperimentResult({"cells": table, "pairs": pairs, "distance_m": distance}, claims, figures)

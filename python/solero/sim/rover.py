@@ -223,7 +223,7 @@ class Rover:
         if isinstance(controller, str):
             if controller == "speed":
                 c: Controller = WheelSpeedPI()
-            elif controller in ("predictive", "predictive_oracle", "reactive"):
+            elif controller in ("predictive", "predictive_paper", "predictive_oracle", "reactive"):
                 try:
                     from .. import traction
                 except ImportError:
