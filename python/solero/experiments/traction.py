@@ -286,10 +286,21 @@ def slip_claims(cells: list[dict]) -> tuple[list[ClaimResult], list[dict]]:
     if len(fr) >= 3:
         rho = np.corrcoef(fr, [adv[f] for f in fr])[0, 1]
         holds = bool(rho < 0 and adv[fr[-1]] > adv[fr[0]])
+    per_terrain = "; ".join(
+        f"{t}: "
+        + ", ".join(
+            f"μ={p['friction']:g} {p['advantage'] * 100:+.2f}"
+            + ("" if p["predictive_completed"] and p["reactive_completed"] else " (both stuck)")
+            for p in pairs
+            if p["terrain"] == t
+        )
+        for t in sorted({p["terrain"] for p in pairs})
+    )
     c2 = ClaimResult(
         "S4.low_friction",
-        "advantage (reactive − predictive mean slip) by friction: "
-        + ", ".join(f"μ={f:g}: {a * 100:+.2f} pts" for f, a in adv.items()),
+        "advantage (reactive − predictive mean slip) by friction, mean over terrains: "
+        + ", ".join(f"μ={f:g}: {a * 100:+.2f} pts" for f, a in adv.items())
+        + f"; per terrain (pts): {per_terrain}",
         holds,
         "Grows as friction falls when the advantage is negatively correlated with μ and larger at the "
         "lowest μ than at the highest (not judged with fewer than 3 frictions).",
