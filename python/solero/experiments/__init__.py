@@ -131,6 +131,7 @@ EXPERIMENT_MODULES: tuple[str, ...] = (
     "solero.experiments.odometry",
     "solero.experiments.vision",
     "solero.experiments.fusion",
+    "solero.experiments.traction",
 )
 
 
@@ -196,7 +197,7 @@ PAPER_CLAIMS: tuple[Claim, ...] = (
         "S4.low_friction",
         "Sect. 4",
         "The advantage of predictive (torque) control grows as the friction coefficient gets lower.",
-        "traction_friction_sweep",
+        "traction_slip",
     ),
     Claim(
         "S4.climbing",

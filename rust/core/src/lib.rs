@@ -12,6 +12,7 @@
 //! - [`rover`]: constants shared by every array with a wheel axis.
 //! - [`vision`]: stereo visual motion estimation (Sect. 5, VME): interest points, stereo matching,
 //!   tracking, robust 3D motion with its covariance.
+//! - [`traction`]: the quasi-static chassis model and the slip-minimising torque optimiser (Sect. 4).
 //!
 //! Conventions: SI units, radians, f64 throughout. World frame x forward (initial heading), y left,
 //! z up; body frame x forward, y left, z up with its origin at the rover centre O.
@@ -21,6 +22,7 @@ pub mod fusion;
 pub mod geometry;
 pub mod odometry;
 pub mod rover;
+pub mod traction;
 pub mod vision;
 
 pub use geometry::{GeometryError, Pose};

@@ -10,6 +10,7 @@ mod fusion;
 mod geometry;
 mod odometry;
 mod rover;
+mod traction;
 mod vision;
 
 use pyo3::prelude::*;
@@ -46,5 +47,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(vision::estimate_motion, m)?)?;
     m.add_function(wrap_pyfunction!(vision::stereo_match, m)?)?;
     m.add("VME_DEFAULT_PARAMS", vision::vme_default_params(m.py())?)?;
+    // traction (Sect. 4)
+    m.add_class::<traction::PyTorqueOptimizer>()?;
     Ok(())
 }

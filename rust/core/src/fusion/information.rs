@@ -36,7 +36,7 @@ pub struct InformationFilter {
     /// The Cholesky factor of `info`, kept between calls (every operation needs it).
     factor: Cholesky<f64, Dyn>,
     /// The covariance, computed at most once per state (an output and the next prediction share it).
-    cov: std::cell::OnceCell<DMatrix<f64>>,
+    cov: std::sync::OnceLock<DMatrix<f64>>,
 }
 
 /// `F P F^T` for a sparse `F` (the prediction Jacobians are the identity plus a few couplings):
@@ -106,7 +106,7 @@ impl InformationFilter {
             x: x0,
             info,
             factor,
-            cov: std::cell::OnceCell::new(),
+            cov: std::sync::OnceLock::new(),
         })
     }
 
@@ -185,7 +185,7 @@ impl InformationFilter {
         self.info = info;
         self.x = x_pred;
         // the predicted covariance is known: keep it (symmetrised, as the inverse would be)
-        self.cov = std::cell::OnceCell::from(p_pred);
+        self.cov = std::sync::OnceLock::from(p_pred);
         Ok(())
     }
 
@@ -240,7 +240,7 @@ impl InformationFilter {
         let dx = factor.solve(&(&ht_rinv * &nu));
         self.info = info;
         self.factor = factor;
-        self.cov = std::cell::OnceCell::new();
+        self.cov = std::sync::OnceLock::new();
         self.x += dx;
         Ok(UpdateReport {
             innovation: nu,

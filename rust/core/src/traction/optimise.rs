@@ -1,0 +1,853 @@
+//! The slip-minimising torques (paper Sect. 4, Eq. 2): among all `U` with `M U = R`, the one
+//! minimising the largest traction-to-normal ratio over the wheels.
+//!
+//! ```text
+//! minimise  rho  over U, rho
+//! s.t.      M U = R
+//!           |T_i| <= rho N_i,  |L_i| <= rho N_i     (every tangential component, lateral too)
+//!           0 <= N_i <= N_cap,  |tau_i| <= tau_max
+//! ```
+//!
+//! The product `rho N_i` makes the problem quasi-convex, not an LP. For a fixed `rho` it is one;
+//! solero solves it by the Dinkelbach-type iteration for generalised fractional programs of
+//! Crouzeix, Ferland & Schaible (1985): with `F(rho) = min_U max_k (|T_k| - rho N_k) / N_k^(j)`
+//! (an LP in `U` and an epigraph variable `z`; `N^(j)` the previous iterate's normal forces),
+//! `F` is decreasing and `F(rho*) = 0`; from any `rho_0`, `rho_{j+1} = max_k |T_k| / N_k` at the
+//! LP's minimiser, and `rho_j` falls to `rho*` superlinearly (the scaling by `N^(j)` is what makes
+//! it superlinear; without it the convergence is linear). The iteration stops when `|F(rho_j)|`
+//! is below `tolerance`. Each LP is
+//! solved with clarabel. The previous cycle's optimum is the next cycle's `rho_0` (warm start):
+//! when the state changes little, two LPs suffice.
+//!
+//! The optimum is degenerate: only the worst wheel is pinned at `rho*`, and the LP's vertex
+//! solutions put every wheel at that ratio, some braking against the others. A second LP
+//! (`refine`) picks, among the torque sets with ratio `rho*`, the one with the least total
+//! tangential force, so that the wheels do not fight (the squeeze slips first in practice).
+//!
+//! Tangential components are all bounded by the same ratio: the quasi-static equations leave
+//! internal forces free, and without the bound an optimiser would use opposing lateral forces as
+//! a free squeeze (MODELLING.md). `N_cap` bounds the LP (a wheel carrying more than `N_cap` is not
+//! a state of this rover).
+
+use super::model::{quasi_static_model, PartMasses, QuasiStaticModel, TractionState, Variant};
+use super::TractionError;
+use crate::rover::{RoverGeometry, N_WHEELS, WHEEL_NAMES};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use nalgebra::{DMatrix, DVector};
+use std::time::Instant;
+
+/// Settings of the optimiser. `tolerance` is on the scaled LP's optimum `z`, which has the
+/// units of a ratio.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OptimiserSettings {
+    /// The model's unknowns.
+    pub variant: Variant,
+    /// Largest number of LPs per solve.
+    pub max_lp_solves: usize,
+    /// Stop when the scaled `|F(rho)|` is below this (a ratio).
+    pub tolerance: f64,
+    /// Largest normal force on one wheel, as a multiple of the weight.
+    pub normal_cap: f64,
+    /// Use the last optimum as the next starting ratio.
+    pub warm_start: bool,
+    /// Second stage: among the optimal torque sets, the one with the least total traction.
+    pub refine: bool,
+}
+
+impl Default for OptimiserSettings {
+    fn default() -> Self {
+        OptimiserSettings {
+            variant: Variant::Paper,
+            max_lp_solves: 30,
+            tolerance: 1e-8,
+            normal_cap: 5.0,
+            warm_start: true,
+            refine: true,
+        }
+    }
+}
+
+impl OptimiserSettings {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), TractionError> {
+        let bad = |name: &str, expected: &str| {
+            Err(TractionError::Invalid {
+                name: name.into(),
+                expected: expected.into(),
+            })
+        };
+        if self.max_lp_solves < 2 {
+            return bad("max_lp_solves", "at least 2 LPs per solve");
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return bad("tolerance", "a finite tolerance > 0");
+        }
+        if !(self.normal_cap.is_finite() && self.normal_cap > 1.0) {
+            return bad("normal_cap", "a finite multiple of the weight > 1");
+        }
+        Ok(())
+    }
+}
+
+/// How a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// The optimum, every wheel in contact.
+    Optimal,
+    /// The optimum with the forces of the wheels not in contact held at zero (and their torques),
+    /// and the equations of the joints that carry them dropped (the joint rests on a stop).
+    LiftedWheel,
+    /// No torques within the motors' limits keep the rover in equilibrium with `N_i >= 0`; the
+    /// fallback (zero torques) is returned.
+    Infeasible,
+    /// The LP solver failed or the iteration did not converge; the fallback is returned.
+    SolverFailed,
+}
+
+impl Status {
+    /// `"optimal" | "lifted_wheel" | "infeasible" | "solver_failed"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Optimal => "optimal",
+            Status::LiftedWheel => "lifted_wheel",
+            Status::Infeasible => "infeasible",
+            Status::SolverFailed => "solver_failed",
+        }
+    }
+}
+
+/// The optimiser's answer for one state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorqueSolution {
+    /// Wheel torques, N·m ([`WHEEL_NAMES`] order). Zero in the fallback, never NaN.
+    pub torques: [f64; N_WHEELS],
+    /// Traction forces, N.
+    pub traction: [f64; N_WHEELS],
+    /// Normal forces, N (the fallback: the weight shared equally among the wheels in contact).
+    pub normal: [f64; N_WHEELS],
+    /// Lateral forces, N (zero where the variant has none).
+    pub lateral: [f64; N_WHEELS],
+    /// The optimum `max_i |T_i| / N_i` (infinite in the fallback).
+    pub ratio: f64,
+    /// How the solve ended.
+    pub status: Status,
+    /// Why, in words (empty when optimal).
+    pub reason: String,
+    /// LPs solved.
+    pub lp_solves: usize,
+    /// Wall time of the solve (model and LPs), s.
+    pub solve_time_s: f64,
+    /// The full unknown vector `U` (zeros in the fallback).
+    pub unknowns: Vec<f64>,
+}
+
+impl TorqueSolution {
+    /// Whether the torques are the optimum for all six wheels.
+    pub fn ok(&self) -> bool {
+        self.status == Status::Optimal
+    }
+}
+
+/// A clarabel solver kept between LPs of the same size: only `A` and `b` change, so the set-up
+/// (allocation, symbolic factorisation) is paid once.
+#[derive(Default)]
+struct SolverCache {
+    solver: Option<(usize, usize, DefaultSolver<f64>)>,
+}
+
+impl Clone for SolverCache {
+    fn clone(&self) -> Self {
+        SolverCache::default()
+    }
+}
+
+impl std::fmt::Debug for SolverCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SolverCache({})", self.solver.is_some())
+    }
+}
+
+/// The optimiser: geometry, masses and settings, and the last optimum for the warm start.
+#[derive(Debug, Clone)]
+pub struct TorqueOptimiser {
+    geometry: RoverGeometry,
+    masses: PartMasses,
+    settings: OptimiserSettings,
+    last_ratio: Option<f64>,
+    last_normal: Option<[f64; N_WHEELS]>,
+    cache: SolverCache,
+    refine_cache: SolverCache,
+}
+
+/// The LPs of the iteration, in the null space of the equilibrium: `U = U_p + Z y`, so that each LP
+/// has only `dim(null M) + 1` variables (6 for the paper's model) and inequality rows.
+struct Lp<'a> {
+    model: &'a QuasiStaticModel,
+    in_contact: [bool; N_WHEELS],
+    tau_max: f64,
+    n_cap: f64,
+    /// A particular solution of the equalities.
+    up: DVector<f64>,
+    /// A basis of their null space (n x k).
+    basis: DMatrix<f64>,
+}
+
+/// A sparse row over `U`: (column, coefficient) pairs.
+type Terms = Vec<(usize, f64)>;
+
+/// A row of the refine LP: terms over `U`, an optional (epigraph index, coefficient), the bound.
+type RefineRow = (Terms, Option<(usize, f64)>, f64);
+
+enum LpOutcome {
+    Solved { u: Vec<f64>, z: f64 },
+    Infeasible,
+    Failed(String),
+}
+
+impl<'a> Lp<'a> {
+    /// The equalities `M U = R` (without the rows of joints whose wheel is lifted) and `T = N = L = 0`
+    /// for the lifted wheels, reduced to their null space. `Err(true)`: they have no solution.
+    fn new(
+        model: &'a QuasiStaticModel,
+        in_contact: [bool; N_WHEELS],
+        tau_max: f64,
+        n_cap: f64,
+    ) -> Result<Self, bool> {
+        let v = model.variant;
+        let n = v.n_unknowns();
+        let lifted = |i: usize| !in_contact[i];
+        let mut rows: Vec<(DVector<f64>, f64)> = Vec::new();
+        for row in 0..model.m.nrows() {
+            // A joint whose wheel is off the ground rests on a stop or moves: its equation of
+            // virtual work does not hold (rows 12, 13: bogies; 14: fork).
+            let dropped = match row {
+                12 => lifted(1) || lifted(3),
+                13 => lifted(2) || lifted(4),
+                14 => lifted(0),
+                _ => false,
+            };
+            if !dropped {
+                rows.push((model.m.row(row).transpose(), model.r[row]));
+            }
+        }
+        for i in (0..N_WHEELS).filter(|i| lifted(*i)) {
+            let mut cols = vec![v.traction_col(i), v.normal_col(i)];
+            cols.extend(v.lateral_col(i));
+            for c in cols {
+                let mut e = DVector::zeros(n);
+                e[c] = 1.0;
+                rows.push((e, 0.0));
+            }
+        }
+        // Square the system with zero rows so that the SVD gives the whole of V.
+        let m_rows = rows.len().max(n);
+        let mut e = DMatrix::zeros(m_rows, n);
+        let mut b = DVector::zeros(m_rows);
+        for (k, (row, rhs)) in rows.iter().enumerate() {
+            e.row_mut(k).copy_from(&row.transpose());
+            b[k] = *rhs;
+        }
+        let svd = e.clone().svd(true, true);
+        let (Some(v_t), Some(_)) = (&svd.v_t, &svd.u) else {
+            return Err(false);
+        };
+        let smax = svd.singular_values.max();
+        let eps = 1e-10 * smax.max(1.0);
+        let up = svd.solve(&b, eps).map_err(|_| false)?;
+        if (&e * &up - &b).amax() > 1e-8 * model.weight_n.max(1.0) {
+            return Err(true);
+        }
+        let null: Vec<usize> = (0..n)
+            .filter(|k| svd.singular_values.get(*k).is_none_or(|s| *s <= eps))
+            .collect();
+        let mut basis = DMatrix::zeros(n, null.len());
+        for (j, k) in null.iter().enumerate() {
+            basis.column_mut(j).copy_from(&v_t.row(*k).transpose());
+        }
+        Ok(Lp {
+            model,
+            in_contact,
+            tau_max,
+            n_cap,
+            up,
+            basis,
+        })
+    }
+
+    /// The tangential columns of wheel i.
+    fn tangential(&self, i: usize) -> Vec<usize> {
+        let v = self.model.variant;
+        let mut c = vec![v.traction_col(i)];
+        if let Some(l) = v.lateral_col(i) {
+            c.push(l);
+        }
+        c
+    }
+
+    /// The LP at ratio `rho` with the epigraph variable scaled per wheel by `scale` (newtons: the
+    /// previous iterate's normal forces, which makes the iteration superlinear):
+    /// minimise z s.t. `|T_k| - rho N_k <= z scale_k`, bounds on `N` and `tau`, over `(y, z)`.
+    fn solve(&self, rho: f64, scale: &[f64; N_WHEELS], cache: &mut SolverCache) -> LpOutcome {
+        let v = self.model.variant;
+        let k = self.basis.ncols();
+        let nvar = k + 1;
+        // Inequalities a . U + c z <= b, as (sparse a over U, c, b).
+        let mut ineq: Vec<(Terms, f64, f64)> = Vec::new();
+        for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
+            let ncol = v.normal_col(i);
+            for c in self.tangential(i) {
+                for sgn in [1.0, -1.0] {
+                    ineq.push((vec![(c, sgn), (ncol, -rho)], -scale[i], 0.0));
+                }
+            }
+            ineq.push((vec![(ncol, -1.0)], 0.0, 0.0));
+            ineq.push((vec![(ncol, 1.0)], 0.0, self.n_cap));
+        }
+        for i in 0..N_WHEELS {
+            let t = v.torque_col(i);
+            ineq.push((vec![(t, 1.0)], 0.0, self.tau_max));
+            ineq.push((vec![(t, -1.0)], 0.0, self.tau_max));
+        }
+        // In y: (a Z) y + c z <= b - a U_p. Dense columns, then compressed.
+        let m = ineq.len();
+        let mut dense = DMatrix::zeros(m, nvar);
+        let mut b = vec![0.0; m];
+        for (r, (a, c, rhs)) in ineq.iter().enumerate() {
+            let mut off = 0.0;
+            for &(col, coef) in a {
+                off += coef * self.up[col];
+                for j in 0..k {
+                    dense[(r, j)] += coef * self.basis[(col, j)];
+                }
+            }
+            dense[(r, k)] = *c;
+            b[r] = rhs - off;
+        }
+        let mut q = vec![0.0; nvar];
+        q[k] = 1.0;
+        match clarabel_lp(&dense, &b, &q, cache) {
+            Ok(x) => {
+                let y = DVector::from_column_slice(&x[..k]);
+                let u = &self.up + &self.basis * y;
+                LpOutcome::Solved {
+                    u: u.iter().copied().collect(),
+                    z: x[k],
+                }
+            }
+            Err(e) => e,
+        }
+    }
+
+    /// The second stage: among the torque sets whose largest ratio is at most `rho`, the one with
+    /// the least total tangential force `sum_k |T_k|` (the LP's vertices otherwise put every wheel at
+    /// the limit ratio, some braking against the others; that internal squeeze is what slips first).
+    fn refine(&self, rho: f64, cache: &mut SolverCache) -> LpOutcome {
+        let v = self.model.variant;
+        let k = self.basis.ncols();
+        let tang: Vec<(usize, usize)> = (0..N_WHEELS)
+            .filter(|i| self.in_contact[*i])
+            .flat_map(|i| self.tangential(i).into_iter().map(move |c| (c, i)))
+            .collect();
+        let nvar = k + tang.len();
+        // Rows over U plus the epigraph variables t_j: (a over U, (j, coef) over t, b).
+        let mut ineq: Vec<RefineRow> = Vec::new();
+        for (j, &(c, i)) in tang.iter().enumerate() {
+            let ncol = v.normal_col(i);
+            for sgn in [1.0, -1.0] {
+                ineq.push((vec![(c, sgn), (ncol, -rho)], None, 0.0));
+                ineq.push((vec![(c, sgn)], Some((j, -1.0)), 0.0));
+            }
+        }
+        for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
+            let ncol = v.normal_col(i);
+            ineq.push((vec![(ncol, -1.0)], None, 0.0));
+            ineq.push((vec![(ncol, 1.0)], None, self.n_cap));
+        }
+        for i in 0..N_WHEELS {
+            let t = v.torque_col(i);
+            ineq.push((vec![(t, 1.0)], None, self.tau_max));
+            ineq.push((vec![(t, -1.0)], None, self.tau_max));
+        }
+        let m = ineq.len();
+        let mut dense = DMatrix::zeros(m, nvar);
+        let mut b = vec![0.0; m];
+        for (r, (a, t, rhs)) in ineq.iter().enumerate() {
+            let mut off = 0.0;
+            for &(col, coef) in a {
+                off += coef * self.up[col];
+                for j in 0..k {
+                    dense[(r, j)] += coef * self.basis[(col, j)];
+                }
+            }
+            if let Some((j, coef)) = t {
+                dense[(r, k + j)] = *coef;
+            }
+            b[r] = rhs - off;
+        }
+        let mut q = vec![0.0; nvar];
+        for qj in q.iter_mut().skip(k) {
+            *qj = 1.0;
+        }
+        match clarabel_lp(&dense, &b, &q, cache) {
+            Ok(x) => {
+                let y = DVector::from_column_slice(&x[..k]);
+                let u = &self.up + &self.basis * y;
+                LpOutcome::Solved {
+                    u: u.iter().copied().collect(),
+                    z: 0.0,
+                }
+            }
+            Err(e) => e,
+        }
+    }
+
+    /// `max_k |T_k| / N_k` over the wheels in contact (0 for a wheel with no load and no traction).
+    fn ratio(&self, u: &[f64]) -> f64 {
+        let v = self.model.variant;
+        let scale = 1e-12 * self.model.weight_n;
+        let mut worst: f64 = 0.0;
+        for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
+            let nf = u[v.normal_col(i)].max(0.0);
+            for c in self.tangential(i) {
+                let t = u[c].abs();
+                if t <= scale {
+                    continue;
+                }
+                worst = worst.max(if nf <= scale { f64::INFINITY } else { t / nf });
+            }
+        }
+        worst
+    }
+}
+
+/// Solves `min q.x` s.t. `A x <= b` (A dense, every entry stored so that a cached solver of the
+/// same size takes new values in place).
+fn clarabel_lp(
+    dense: &DMatrix<f64>,
+    b: &[f64],
+    q: &[f64],
+    cache: &mut SolverCache,
+) -> Result<Vec<f64>, LpOutcome> {
+    let (m, nvar) = dense.shape();
+    let nzval: Vec<f64> = dense.as_slice().to_vec(); // column-major
+    let reuse = matches!(&cache.solver, Some((mm, nn, _)) if *mm == m && *nn == nvar);
+    if reuse {
+        if let Some((_, _, solver)) = cache.solver.as_mut() {
+            if solver.update_A(&nzval).is_err()
+                || solver.update_b(&b.to_vec()).is_err()
+                || solver.update_q(&q.to_vec()).is_err()
+            {
+                cache.solver = None;
+            }
+        }
+    } else {
+        cache.solver = None;
+    }
+    if cache.solver.is_none() {
+        let colptr: Vec<usize> = (0..=nvar).map(|j| j * m).collect();
+        let rowval: Vec<usize> = (0..nvar).flat_map(|_| 0..m).collect();
+        let a = CscMatrix::new(m, nvar, colptr, rowval, nzval);
+        let p = CscMatrix::<f64>::zeros((nvar, nvar));
+        let cones = [SupportedConeT::NonnegativeConeT(m)];
+        let settings = match DefaultSettingsBuilder::default()
+            .verbose(false)
+            .tol_gap_abs(1e-9)
+            .tol_gap_rel(1e-9)
+            .tol_feas(1e-9)
+            .equilibrate_enable(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .max_iter(100)
+            .build()
+        {
+            Ok(s) => s,
+            Err(e) => return Err(LpOutcome::Failed(format!("solver settings: {e:?}"))),
+        };
+        match DefaultSolver::new(&p, q, &a, b, &cones, settings) {
+            Ok(s) => cache.solver = Some((m, nvar, s)),
+            Err(e) => return Err(LpOutcome::Failed(format!("solver set-up: {e:?}"))),
+        }
+    }
+    let Some((_, _, solver)) = cache.solver.as_mut() else {
+        return Err(LpOutcome::Failed("no solver".into()));
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    match sol.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+            if sol.x.iter().any(|x| !x.is_finite()) {
+                return Err(LpOutcome::Failed(
+                    "the LP solver returned non-finite values".into(),
+                ));
+            }
+            Ok(sol.x.clone())
+        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            Err(LpOutcome::Infeasible)
+        }
+        other => Err(LpOutcome::Failed(format!(
+            "the LP solver stopped with status {other:?}"
+        ))),
+    }
+}
+
+impl TorqueOptimiser {
+    /// A new optimiser. The motors' limit is `geometry.max_wheel_torque_nm`.
+    pub fn new(
+        geometry: RoverGeometry,
+        masses: PartMasses,
+        settings: OptimiserSettings,
+    ) -> Result<Self, TractionError> {
+        geometry.validate()?;
+        masses.validate()?;
+        settings.validate()?;
+        Ok(TorqueOptimiser {
+            geometry,
+            masses,
+            settings,
+            last_ratio: None,
+            last_normal: None,
+            cache: SolverCache::default(),
+            refine_cache: SolverCache::default(),
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &OptimiserSettings {
+        &self.settings
+    }
+
+    /// Forgets the warm start.
+    pub fn reset(&mut self) {
+        self.last_ratio = None;
+        self.last_normal = None;
+    }
+
+    /// The model `M`, `R` for `state`.
+    pub fn model(&self, state: &TractionState) -> Result<QuasiStaticModel, TractionError> {
+        quasi_static_model(&self.geometry, &self.masses, state, self.settings.variant)
+    }
+
+    fn fallback(
+        &self,
+        state: &TractionState,
+        status: Status,
+        reason: String,
+        lp_solves: usize,
+        start: Instant,
+    ) -> TorqueSolution {
+        let k = state.in_contact.iter().filter(|c| **c).count().max(1) as f64;
+        let share = self.masses.total_kg * super::model::GRAVITY / k;
+        let mut normal = [0.0; N_WHEELS];
+        for (i, n) in normal.iter_mut().enumerate() {
+            if state.in_contact[i] {
+                *n = share;
+            }
+        }
+        TorqueSolution {
+            torques: [0.0; N_WHEELS],
+            traction: [0.0; N_WHEELS],
+            normal,
+            lateral: [0.0; N_WHEELS],
+            ratio: f64::INFINITY,
+            status,
+            reason,
+            lp_solves,
+            solve_time_s: start.elapsed().as_secs_f64(),
+            unknowns: vec![0.0; self.settings.variant.n_unknowns()],
+        }
+    }
+
+    /// The slip-minimising torques for `state`. Errors only for bad input; every other failure is
+    /// a [`TorqueSolution`] whose status says what happened.
+    pub fn solve(&mut self, state: &TractionState) -> Result<TorqueSolution, TractionError> {
+        let start = Instant::now();
+        let model = self.model(state)?;
+        let weight = model.weight_n;
+        if !state.in_contact.iter().any(|c| *c) {
+            return Ok(self.fallback(
+                state,
+                Status::Infeasible,
+                "no wheel is in contact with the ground".into(),
+                0,
+                start,
+            ));
+        }
+        let lp = match Lp::new(
+            &model,
+            state.in_contact,
+            self.geometry.max_wheel_torque_nm,
+            self.settings.normal_cap * weight,
+        ) {
+            Ok(lp) => lp,
+            Err(no_solution) => {
+                let (status, reason) = if no_solution {
+                    (
+                        Status::Infeasible,
+                        "the equilibrium equations have no solution for the wheels in contact",
+                    )
+                } else {
+                    (
+                        Status::SolverFailed,
+                        "the SVD of the equilibrium equations failed",
+                    )
+                };
+                return Ok(self.fallback(state, status, reason.into(), 0, start));
+            }
+        };
+        let tol = self.settings.tolerance;
+        let mut rho = match (self.settings.warm_start, self.last_ratio) {
+            (true, Some(r)) if r.is_finite() => r,
+            _ => 0.0,
+        };
+        let floor = 1e-3 * weight / N_WHEELS as f64;
+        let mut scale = [weight / N_WHEELS as f64; N_WHEELS];
+        if let (true, Some(n)) = (self.settings.warm_start, self.last_normal) {
+            for (s, n) in scale.iter_mut().zip(n) {
+                *s = n.max(floor);
+            }
+        }
+        let mut best: Option<(Vec<f64>, f64)> = None;
+        let mut solves = 0;
+        let mut converged = false;
+        while solves < self.settings.max_lp_solves {
+            solves += 1;
+            match lp.solve(rho, &scale, &mut self.cache) {
+                LpOutcome::Solved { u, z } => {
+                    let achieved = lp.ratio(&u);
+                    for (i, s) in scale.iter_mut().enumerate() {
+                        *s = u[model.variant.normal_col(i)].max(floor);
+                    }
+                    if best.as_ref().is_none_or(|(_, b)| achieved < *b) {
+                        best = Some((u, achieved));
+                    }
+                    // Upper bound: `achieved`. Lower bound: some wheel has |T*| - rho N* >= z s, so
+                    // rho* >= rho + z max(s / N*); near convergence s (the last normal forces) is
+                    // within a few per cent of N*: take 1.1 for the factor.
+                    let gap = achieved - (rho + 1.1 * z.min(0.0));
+                    if z.abs() <= tol || (z < 0.0 && gap <= 10.0 * tol) {
+                        converged = true;
+                        break;
+                    }
+                    if !achieved.is_finite() {
+                        // A wheel carries traction without load at this rho: raise rho.
+                        rho = if rho > 0.0 { 2.0 * rho } else { 1.0 };
+                        continue;
+                    }
+                    rho = achieved;
+                }
+                LpOutcome::Infeasible => {
+                    return Ok(self.fallback(
+                        state,
+                        Status::Infeasible,
+                        "no torques within the motors' limits keep the rover in static equilibrium with every normal force >= 0".into(),
+                        solves,
+                        start,
+                    ));
+                }
+                LpOutcome::Failed(why) => {
+                    return Ok(self.fallback(state, Status::SolverFailed, why, solves, start));
+                }
+            }
+        }
+        let Some((u, ratio)) = best else {
+            return Ok(self.fallback(
+                state,
+                Status::SolverFailed,
+                "no LP was solved".into(),
+                solves,
+                start,
+            ));
+        };
+        if !converged || !ratio.is_finite() {
+            return Ok(self.fallback(
+                state,
+                Status::SolverFailed,
+                format!("the ratio iteration did not converge in {solves} LPs"),
+                solves,
+                start,
+            ));
+        }
+        self.last_ratio = Some(ratio);
+        let v = model.variant;
+        let mut u = u;
+        let mut ratio = ratio;
+        if self.settings.refine {
+            solves += 1;
+            if let LpOutcome::Solved { u: refined, .. } =
+                lp.refine(ratio * (1.0 + 1e-8) + 1e-10, &mut self.refine_cache)
+            {
+                let r = lp.ratio(&refined);
+                if r.is_finite() && r <= ratio + 1e-7 {
+                    u = refined;
+                    ratio = ratio.max(r);
+                }
+            }
+        }
+        for i in (0..N_WHEELS).filter(|i| !state.in_contact[*i]) {
+            for c in lp
+                .tangential(i)
+                .into_iter()
+                .chain([v.normal_col(i), v.torque_col(i)])
+            {
+                u[c] = 0.0;
+            }
+        }
+        let mut sol = TorqueSolution {
+            torques: [0.0; N_WHEELS],
+            traction: [0.0; N_WHEELS],
+            normal: [0.0; N_WHEELS],
+            lateral: [0.0; N_WHEELS],
+            ratio,
+            status: Status::Optimal,
+            reason: String::new(),
+            lp_solves: solves,
+            solve_time_s: 0.0,
+            unknowns: u.clone(),
+        };
+        for i in 0..N_WHEELS {
+            sol.torques[i] = u[v.torque_col(i)];
+            sol.traction[i] = u[v.traction_col(i)];
+            sol.normal[i] = u[v.normal_col(i)];
+            sol.lateral[i] = v.lateral_col(i).map_or(0.0, |c| u[c]);
+        }
+        self.last_normal = Some(sol.normal);
+        let lifted: Vec<&str> = (0..N_WHEELS)
+            .filter(|i| !state.in_contact[*i])
+            .map(|i| WHEEL_NAMES[i])
+            .collect();
+        if !lifted.is_empty() {
+            sol.status = Status::LiftedWheel;
+            sol.reason = format!(
+                "not in contact: {}; their forces and torques are held at zero, the others optimised",
+                lifted.join(", ")
+            );
+        }
+        sol.solve_time_s = start.elapsed().as_secs_f64();
+        Ok(sol)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rover::tests::shrimp;
+
+    fn masses() -> PartMasses {
+        PartMasses {
+            carrier_kg: 0.45,
+            fork_kg: 0.5,
+            ..PartMasses::from_geometry(&shrimp())
+        }
+    }
+
+    fn slope_state(pitch: f64) -> TractionState {
+        TractionState {
+            pitch,
+            fork_spring_torque_nm: 0.6,
+            ..Default::default()
+        }
+    }
+
+    fn optimiser() -> TorqueOptimiser {
+        TorqueOptimiser::new(shrimp(), masses(), OptimiserSettings::default()).unwrap()
+    }
+
+    #[test]
+    fn the_optimum_satisfies_the_equilibrium_and_the_bounds() {
+        let mut opt = optimiser();
+        let s = slope_state(-0.25); // nose up: climbing
+        let sol = opt.solve(&s).unwrap();
+        assert_eq!(sol.status, Status::Optimal, "{}", sol.reason);
+        let model = opt.model(&s).unwrap();
+        let u = nalgebra::DVector::from_vec(sol.unknowns.clone());
+        let res = &model.m * &u - &model.r;
+        assert!(
+            res.amax() < 1e-6 * model.weight_n,
+            "residual {}",
+            res.amax()
+        );
+        for i in 0..N_WHEELS {
+            assert!(sol.normal[i] >= -1e-9);
+            assert!(sol.traction[i].abs() <= sol.ratio * sol.normal[i] + 1e-7);
+            assert!(sol.torques[i].abs() <= 0.754 + 1e-9);
+        }
+        // Climbing needs traction: on a 0.25 rad slope the ratio is about tan(0.25).
+        assert!(
+            (sol.ratio - 0.25f64.tan()).abs() < 0.05,
+            "ratio {}",
+            sol.ratio
+        );
+    }
+
+    #[test]
+    fn the_optimum_is_not_beaten_by_a_bisection() {
+        // An independent check inside Rust: bisection on rho with LP feasibility.
+        let mut opt = optimiser();
+        let mut s = slope_state(-0.2);
+        s.contact_angle = [0.3, 0.1, -0.05, 0.0, 0.2, -0.1];
+        s.bogie = [0.1, -0.05];
+        s.roll = 0.05;
+        let sol = opt.solve(&s).unwrap();
+        assert!(sol.ok(), "{}", sol.reason);
+        let model = opt.model(&s).unwrap();
+        let lp = Lp::new(&model, [true; 6], 0.754, 5.0 * model.weight_n)
+            .unwrap_or_else(|_| panic!("no LP"));
+        let (mut lo, mut hi) = (0.0, 3.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            match lp.solve(mid, &[1.0; 6], &mut SolverCache::default()) {
+                LpOutcome::Solved { z, .. } if z <= 1e-9 => hi = mid,
+                _ => lo = mid,
+            }
+        }
+        assert!((sol.ratio - hi).abs() < 1e-6, "{} vs {}", sol.ratio, hi);
+    }
+
+    #[test]
+    fn warm_start_needs_fewer_lps() {
+        let mut opt = optimiser();
+        let cold = opt.solve(&slope_state(-0.2)).unwrap();
+        let warm = opt.solve(&slope_state(-0.201)).unwrap();
+        assert!(cold.ok() && warm.ok());
+        assert!(
+            warm.lp_solves <= cold.lp_solves && warm.lp_solves <= 4,
+            "warm {} cold {}",
+            warm.lp_solves,
+            cold.lp_solves
+        );
+    }
+
+    #[test]
+    fn lifted_wheels_infeasible_states_and_no_contact_give_flagged_fallbacks() {
+        let mut opt = optimiser();
+        let mut s = slope_state(-0.1);
+        s.in_contact[2] = false;
+        let sol = opt.solve(&s).unwrap();
+        assert_eq!(sol.status, Status::LiftedWheel);
+        assert!(sol.reason.contains("front_right"));
+        assert_eq!((sol.normal[2], sol.torques[2]), (0.0, 0.0));
+        assert!(sol.torques.iter().all(|t| t.is_finite()));
+        // A slope no torque limit can hold.
+        let sol = opt.solve(&slope_state(-1.2)).unwrap();
+        assert_eq!(sol.status, Status::Infeasible, "{:?}", sol);
+        assert!(sol.torques.iter().all(|t| *t == 0.0) && sol.ratio.is_infinite());
+        assert!(!sol.reason.is_empty());
+        let mut s = slope_state(0.0);
+        s.in_contact = [false; 6];
+        let sol = opt.solve(&s).unwrap();
+        assert_eq!(sol.status, Status::Infeasible);
+    }
+
+    #[test]
+    fn settings_are_validated() {
+        let s = OptimiserSettings {
+            tolerance: -1.0,
+            ..Default::default()
+        };
+        assert!(TorqueOptimiser::new(shrimp(), masses(), s).is_err());
+    }
+}
