@@ -296,7 +296,7 @@ class FilterParams:
     ``gyro_bias_tau_s``, ``gyro_bias_sigma``, ``accel_bias_tau_s``, ``accel_bias_sigma``,
     ``gyro_scale_tau_s``, ``gyro_scale_sigma``, ``odometry_scale_tau_s``, ``odometry_scale_sigma``,
     ``position_noise``, ``velocity_noise``, ``attitude_noise``, ``gravity``, ``gyro_sigma``,
-    ``accel_sigma``, ``inclinometer_sigma``, ``odometry_sigma``, ``odometry_accel_gain``,
+    ``accel_sigma``, ``inclinometer_sigma``, ``odometry_sigma``, ``odometry_accel_gain``, ``odometry_rate_gain``,
     ``odometry_yaw_sigma``, ``odometry_yaw_gain``, ``lever_arm_x``, ``lever_arm_y``, ``lever_arm_z``
     (the IMU's position relative to O, body frame, m), ``gate_gyro``, ``gate_accel``, ``gate_inclinometer``,
     ``gate_odometry``, ``gate_vme``, ``gate_position`` (gates: NIS thresholds or None).

@@ -35,7 +35,8 @@ narrower process would refuse); gyro biases 1000 s, 0.01 rad/s; accelerometer bi
 1e-6 m²/s, velocity 1e-4 m²/s³, attitude 1e-6 rad²/s; gyro 5e-3 rad/s, accelerometer 2e-2 m/s²
 (per sample: the simulator's IMU at 100 Hz), inclinometer 2e-3 rad; odometry 5e-2 m/s + 0.1
 (m/s)² per m/s², yaw 1.5e-2 rad/s + 5e-2 (rad/s)² per rad/s (3D-Odometry's errors against the
-simulator's truth at 10 Hz: centimetres per second, systematic where a wheel climbs); gravity
+simulator's truth at 10 Hz: centimetres per second, systematic where a wheel climbs), plus
+``odometry_rate_gain`` (m/s)² per rad/s of angular rate (an extension; 0, off); gravity
 9.81; gates: VME 22.458 (chi-square, 6 dof, 99.9%), none elsewhere.
 
 >>> import numpy as np

@@ -114,6 +114,10 @@ def run_imu_odometry(ctx: Context) -> ExperimentResult:
     valid = {k: r for k, r in rows.items() if r["completed"]}
     better = all(r["odometry_imu"]["final_m"] < r["odometry"]["final_m"] for r in valid.values())
     growing = gains[-1] > gains[1]
+    # the paper's "mainly locally on sharp obstacles (z)": the z profile over the edges improves
+    local_z = all(
+        r["odometry_imu"]["rms_z_m"] < r["odometry"]["rms_z_m"] for k, r in valid.items() if k.startswith("block")
+    )
     text = "; ".join(
         f"{k}: {r['odometry']['final_m'] * 1e3:.0f} → {r['odometry_imu']['final_m'] * 1e3:.0f} mm at the goal, "
         f"z RMS {r['odometry']['rms_z_m'] * 1e3:.0f} → {r['odometry_imu']['rms_z_m'] * 1e3:.0f} mm"
@@ -121,9 +125,10 @@ def run_imu_odometry(ctx: Context) -> ExperimentResult:
     )
     claim = ClaimResult(
         "S5.imu_odometry",
-        f"odometry → odometry + IMU: {text}; better at every goal: {better}; full-3D improvement at half/whole "
-        f"path {gains[1] * 1e3:.0f}/{gains[-1] * 1e3:.0f} mm (grows: {growing})",
-        better and growing,
+        f"odometry → odometry + IMU: {text}; better at every goal: {better}; z profile better over every edge: "
+        f"{local_z}; full-3D improvement at half/whole path {gains[1] * 1e3:.0f}/{gains[-1] * 1e3:.0f} mm "
+        f"(grows: {growing})",
+        better and growing and local_z,
         "Sharp edges: Terrain.steps(block at x = 0.6 m), 1.8 m at 0.1 m/s; full 3D: the odometry_full_3d run; "
         "solero.fusion.run(log, ('imu', 'inclinometer', 'odometry')) with its default parameters.",
     )

@@ -251,7 +251,11 @@ class ReferenceEKF:
         H[2, SOZ] = vb[2]
         H[3, ATT : ATT + 3] = euler_rates_jacobian(att, w)[2]
         H[3, W : W + 3] += e[2]
-        var_v = p["odometry_sigma"] ** 2 + p["odometry_accel_gain"] * np.linalg.norm(x[A : A + 3])
+        var_v = (
+            p["odometry_sigma"] ** 2
+            + p["odometry_accel_gain"] * np.linalg.norm(x[A : A + 3])
+            + p["odometry_rate_gain"] * np.linalg.norm(w)
+        )
         var_y = p["odometry_yaw_sigma"] ** 2 + p["odometry_yaw_gain"] * np.linalg.norm(w)
         R = np.diag([var_v, var_v, var_v, var_y])
         return self._update(t, [*velocity, yaw_rate], h, H, R, p["gate_odometry"])
@@ -328,7 +332,11 @@ def simulate_model(params: _core.FilterParams, seed: int, duration: float = 30.0
             row["incl"] = att[:2] + rng.normal(0, p["inclinometer_sigma"], 2)
         if k % 10 == 0:
             vb = rotate_back(att, x[3:6])[0]
-            sv = np.sqrt(p["odometry_sigma"] ** 2 + p["odometry_accel_gain"] * np.linalg.norm(x[12:15]))
+            sv = np.sqrt(
+                p["odometry_sigma"] ** 2
+                + p["odometry_accel_gain"] * np.linalg.norm(x[12:15])
+                + p["odometry_rate_gain"] * np.linalg.norm(w)
+            )
             sy = np.sqrt(p["odometry_yaw_sigma"] ** 2 + p["odometry_yaw_gain"] * np.linalg.norm(w))
             v = np.array([(1 + x[22]) * vb[0], vb[1], (1 + x[23]) * vb[2]]) + rng.normal(0, sv, 3)
             row["odo"] = (v, (euler_rates(att) @ w)[2] + rng.normal(0, sy))

@@ -202,6 +202,7 @@ fn fields() -> Vec<Field> {
         "inclinometer_sigma", inclinometer_sigma;
         "odometry_sigma", odometry_sigma;
         "odometry_accel_gain", odometry_accel_gain;
+        "odometry_rate_gain", odometry_rate_gain;
         "odometry_yaw_sigma", odometry_yaw_sigma;
         "odometry_yaw_gain", odometry_yaw_gain;
     ]);

@@ -123,6 +123,9 @@ pub struct ModelParams {
     pub odometry_sigma: f64,
     /// Odometry velocity variance per unit acceleration, (m/s)² per m/s².
     pub odometry_accel_gain: f64,
+    /// Odometry velocity variance per unit angular rate, (m/s)² per rad/s: 3D-Odometry's errors
+    /// concentrate where the chassis turns and articulates (an extension of the paper's model).
+    pub odometry_rate_gain: f64,
     /// Odometry yaw-rate noise floor, rad/s.
     pub odometry_yaw_sigma: f64,
     /// Odometry yaw-rate variance per unit angular rate, (rad/s)² per rad/s.
@@ -167,6 +170,7 @@ impl Default for ModelParams {
             inclinometer_sigma: 2e-3,
             odometry_sigma: 5e-2,
             odometry_accel_gain: 0.1,
+            odometry_rate_gain: 0.0,
             odometry_yaw_sigma: 1.5e-2,
             odometry_yaw_gain: 5e-2,
             lever_arm: Vector3::zeros(),
@@ -220,6 +224,7 @@ impl ModelParams {
         for (name, v) in [
             ("gravity", self.gravity),
             ("odometry_accel_gain", self.odometry_accel_gain),
+            ("odometry_rate_gain", self.odometry_rate_gain),
             ("odometry_yaw_gain", self.odometry_yaw_gain),
         ] {
             if !(v.is_finite() && v >= 0.0) {
@@ -563,7 +568,8 @@ impl MeasurementModel for Odometry<'_> {
         let p = self.0;
         let acc = v3(x, idx::A).norm();
         let rate = v3(x, idx::W).norm();
-        let v = p.odometry_sigma.powi(2) + p.odometry_accel_gain * acc;
+        let v =
+            p.odometry_sigma.powi(2) + p.odometry_accel_gain * acc + p.odometry_rate_gain * rate;
         let y = p.odometry_yaw_sigma.powi(2) + p.odometry_yaw_gain * rate;
         diag(&[v, v, v, y])
     }
