@@ -278,8 +278,14 @@ impl Odometry {
             );
             self.output = self.key_pose;
             self.output_yaw = self.yaw;
-            // Until the kinematics says otherwise, the ground under the wheels is parallel to the body.
+            // Until the kinematics says otherwise, the ground under each bogie is parallel to its
+            // link (both wheels touch it), and under the front and rear wheels to the body.
             self.ground_elevation = [-r.pitch; N_WHEELS];
+            for (side, (front, rear)) in [(1usize, 3usize), (2, 4)].into_iter().enumerate() {
+                let link = -(r.pitch + r.bogie[side]);
+                self.ground_elevation[front] = link;
+                self.ground_elevation[rear] = link;
+            }
             self.last = Some(*r);
             self.last_t = Some(r.t);
             self.cycles += 1;
