@@ -553,6 +553,20 @@ mod tests {
     }
 
     #[test]
+    fn a_body_pitched_over_level_bogies_stays_at_its_height() {
+        // The chassis pitched nose-down by 2°, the bogie links level (bogie angle -2°): the ground
+        // is flat, and 3D-Odometry must not take the body's direction for the ground's.
+        let g = shrimp();
+        let pitch = 2f64.to_radians();
+        let readings: Vec<Reading> = (0..101)
+            .map(|k| reading(k as f64 * 0.02, k as f64 * 0.01, [-pitch; 2], pitch))
+            .collect();
+        let steps = run(&g, OdometrySettings::default(), Pose::identity(), &readings).unwrap();
+        let p = steps.last().unwrap().pose.translation.vector;
+        assert!(p.z.abs() < 1e-9, "{p:?}");
+    }
+
+    #[test]
     fn straight_on_flat_ground_both_methods_agree() {
         let g = shrimp();
         for method in [Method::ThreeD, Method::Standard] {
