@@ -112,3 +112,106 @@ def test_sensor_streams_validate(t, k):
         assert str(exc)
         return
     assert np.all(np.isfinite(log.gps.t)) and np.all(np.diff(log.gps.t) > 0)
+
+
+# --- the estimators of Sects. 4-5: any input gives finite output or a clear refusal ---------------
+
+small_floats = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, width=64)
+
+
+@SETTINGS
+@given(arrays, arrays, floats)
+def test_the_rover_filter_never_panics(a, b, t):
+    from solero import fusion
+
+    x0, P0 = fusion.initial_state()
+    f = fusion.RoverFilter(0.0, x0, P0)
+    finite_or_refused(lambda: f.update_imu(t, a, b))
+    finite_or_refused(lambda: f.update_inclinometer(t, t, t))
+    finite_or_refused(lambda: f.update_odometry(t, a, t))
+    finite_or_refused(lambda: f.update_position(t, a, b))
+    finite_or_refused(lambda: f.update_vme(0.0, t, a, a, b))
+    finite_or_refused(lambda: f.update(f.t, a, a, b, b))
+    assert np.all(np.isfinite(f.x)), "a refused measurement leaves the state finite"
+    finite_or_refused(lambda: fusion.FilterParams(rate_tau_s=t))
+
+
+@SETTINGS
+@given(
+    st.lists(st.tuples(small_floats, small_floats, small_floats), min_size=0, max_size=40),
+    st.integers(min_value=0, max_value=40),
+)
+def test_the_batch_filter_takes_any_event_order(rows, k):
+    """Timestamps in any order, duplicates included: the batch run sorts them (stable) and either
+    fuses them or refuses with a message; never a panic or a NaN."""
+    from solero import fusion
+
+    t = np.array([r[0] for r in rows], dtype=float)
+    gyro = np.array([[r[1] * 1e-3, 0.0, r[2] * 1e-3] for r in rows], dtype=float).reshape(-1, 3)
+    accel = np.tile([0.0, 0.0, 9.81], (len(rows), 1))
+    x0, P0 = fusion.initial_state()
+    f = fusion.RoverFilter(-1e3 - 1.0, x0, P0)
+    e = np.zeros(0)
+    images = t[: k % (len(t) + 1)]
+    empty = (e, e, np.zeros((0, 6)), np.zeros((0, 36)), e, np.zeros((0, 3)), np.zeros((0, 9)))
+    imu = np.hstack([gyro, accel])
+    out = finite_or_refused(
+        lambda: _core.fusion_run(f, t, imu, e, np.zeros((0, 2)), e, np.zeros((0, 4)), images, *empty)
+    )
+    if out is not None:
+        assert np.all(np.isfinite(out["x"]))
+
+
+@SETTINGS
+@given(arrays, arrays)
+def test_motion_estimation_never_panics(a, b):
+    from solero import vision
+
+    cam = vision.StereoCamera(fx=500.0, fy=500.0, cx=320.0, cy=240.0, baseline_m=0.1, width=640, height=480)
+    try:
+        est = vision.estimate_motion(a, b, cam)
+    except (InputError, TypeError) as exc:
+        assert str(exc)
+        return
+    if est.ok:
+        assert np.all(np.isfinite(est.translation)) and np.all(np.isfinite(est.covariance))
+    else:
+        assert est.reason, "an estimate without a motion says why"
+
+
+@SETTINGS
+@given(
+    st.lists(
+        st.one_of(st.floats(min_value=-3.0, max_value=3.0, width=64), st.sampled_from([np.nan, np.inf, -np.inf])),
+        min_size=14,
+        max_size=14,
+    ),
+    st.lists(st.booleans(), min_size=6, max_size=6),
+)
+def test_the_torque_optimiser_never_panics(v, contact):
+    from solero import traction
+    from solero.sim import load_geometry
+
+    geometry = load_geometry()
+    try:
+        state = traction.TractionState(
+            bogie=v[0:2],
+            fork=v[2],
+            steering=v[3:5],
+            roll=v[5],
+            pitch=v[6],
+            contact_angle=v[7:13],
+            in_contact=np.array(contact),
+            fork_spring_torque_nm=v[13],
+        )
+    except (InputError, TypeError) as exc:
+        assert str(exc)
+        return
+    try:
+        res = traction.optimise_torques(geometry, state)
+    except (InputError, TypeError) as exc:
+        assert str(exc)
+        return
+    assert np.all(np.isfinite(res.torques)), "a fallback has zero torques, never NaN"
+    if not res.ok:
+        assert res.reason
