@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import statistics
 import time
 
@@ -81,17 +82,22 @@ def main() -> int:
         f"predict + IMU + odometry update: solero {eif * 1e6:8.1f} us, filterpy EKF {ekf * 1e6:8.1f} us, ratio {ekf / eif:5.1f}x"
     )
     log, odo = long_log(args.minutes)
-    times = []
-    for _ in range(max(1, args.repeat // 2)):
-        t0 = time.perf_counter()
-        res = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odo)
-        times.append(time.perf_counter() - t0)
-    med = statistics.median(times)
     n_imu = len(log.imu.t)
-    print(
-        f"batch: {args.minutes:g} min at 200 Hz ({n_imu} IMU samples, {len(res.diagnostics['t'])} updates) "
-        f"in {med:.2f} s ({n_imu / med / 1e3:.1f} k IMU samples/s)"
-    )
+    # output every 20th time first: the peak resident memory only grows, so the smaller run goes first
+    for every in (20, 1):
+        times = []
+        rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        for _ in range(max(1, args.repeat // 2)):
+            t0 = time.perf_counter()
+            res = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odo, output_every=every)
+            times.append(time.perf_counter() - t0)
+        peak = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024
+        med = statistics.median(times)
+        print(
+            f"batch, output every {every:2d}: {args.minutes:g} min at 200 Hz ({n_imu} IMU samples, "
+            f"{len(res.diagnostics['t'])} updates, {len(res.trajectory)} outputs) in {med:.2f} s "
+            f"({n_imu / med / 1e3:.1f} k IMU samples/s); peak memory +{peak:.0f} MB"
+        )
     return 0
 
 

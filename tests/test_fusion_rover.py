@@ -226,3 +226,15 @@ def test_euroc_imu_with_position_fixes_tracks_attitude_and_gyro_biases(shared_da
     )
     assert rms(tilt[late]) < 1.0
     assert np.all(np.abs(bias[late]).mean(axis=0) < 3e-3)
+
+
+def test_a_lower_output_rate_records_the_same_states(step_log):
+    full = F.run(step_log)
+    every = F.run(step_log, output_every=20)
+    idx = np.searchsorted(full.trajectory.t, every.trajectory.t)
+    assert np.array_equal(full.trajectory.t[idx], every.trajectory.t)
+    assert np.array_equal(full.states[idx], every.states)
+    assert len(every.trajectory) == len(range(0, len(full.trajectory), 20)) + ((len(full.trajectory) - 1) % 20 != 0)
+    assert len(every.diagnostics["t"]) == len(full.diagnostics["t"]), "the diagnostics keep every update"
+    with pytest.raises(InputError, match="output_every"):
+        F.run(step_log, output_every=0)

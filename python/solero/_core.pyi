@@ -375,9 +375,10 @@ def fusion_run(
     pos_t: F64,
     pos: F64,
     pos_cov: F64,
+    output_every: int = 1,
 ) -> dict[str, object]:
     """Batch fusion from ``filter``'s state over every sensor's arrays (empty where absent), merged
-    by time in Rust; see :func:`solero.fusion.run`.
+    by time in Rust, recording every ``output_every``-th distinct time; see :func:`solero.fusion.run`.
 
     Raises:
         InputError: bad shapes, non-finite values, measurements before the filter's time.

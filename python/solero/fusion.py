@@ -310,6 +310,7 @@ def run(
     x0: np.ndarray | None = None,
     P0: np.ndarray | None = None,
     align_to_imu: bool = False,
+    output_every: int = 1,
 ) -> FusionResult:
     """Fuses a log's sensors in one call into Rust.
 
@@ -335,11 +336,16 @@ def run(
             impacts of sharp edges need, centimetres per second). Off by default: on the simulated
             sharp edges it lets the IMU's integration errors weigh more and the goal error grows
             (measured, see the fusion notes).
+        output_every: record the state after every ``output_every``-th distinct time (and the
+            last); the diagnostics keep every update. The output is 768 bytes per record, so a
+            10-minute 200 Hz log is about 90 MB at 1 and under 5 MB at 20 (10 Hz).
 
     Raises:
         InputError: an unknown sensor, a missing stream, bad shapes, non-finite values, or
             measurements before ``t0``.
     """
+    if isinstance(output_every, bool) or not isinstance(output_every, (int, np.integer)) or output_every < 1:
+        raise InputError(f"output_every: expected an integer >= 1, got {output_every!r}")
     sensors = tuple(sensors)
     for s in sensors:
         if s not in SENSORS:
@@ -430,6 +436,7 @@ def run(
         c(pos_t, dtype=float),
         c(pos, dtype=float),
         c(pos_cov, dtype=float),
+        int(output_every),
     )
     x = out["x"]
     traj = Trajectory(out["t"], imu_point_to_o(x, params), name="fusion (" + "+".join(sensors) + ")")

@@ -592,7 +592,7 @@ fn times(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
 /// diagnostics (time, sensor code 0 gyro / 1 accel / 2 inclinometer / 3 odometry / 4 vme / 5 position, NIS,
 /// accepted).
 #[pyfunction]
-#[pyo3(signature = (filter, imu_t, imu, incl_t, incl, odo_t, odo, image_t, vme_t0, vme_t1, vme, vme_cov, pos_t, pos, pos_cov))]
+#[pyo3(signature = (filter, imu_t, imu, incl_t, incl, odo_t, odo, image_t, vme_t0, vme_t1, vme, vme_cov, pos_t, pos, pos_cov, output_every=1))]
 #[allow(clippy::too_many_arguments)]
 pub fn fusion_run<'py>(
     py: Python<'py>,
@@ -611,7 +611,11 @@ pub fn fusion_run<'py>(
     pos_t: &Bound<'py, PyAny>,
     pos: &Bound<'py, PyAny>,
     pos_cov: &Bound<'py, PyAny>,
+    output_every: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
+    if output_every == 0 {
+        return Err(input_error(py, "output_every: expected an integer >= 1, got 0".into()));
+    }
     let imu = rows::<6>(imu, "imu")?;
     let imu_t = times(imu_t, "imu_t", imu.len())?;
     let incl = rows::<2>(incl, "incl")?;
@@ -710,7 +714,9 @@ pub fn fusion_run<'py>(
         ));
     }
     let start = filter.inner.clone();
-    let out = py.detach(|| rf::run(start, events)).or_input_error(py)?;
+    let out = py
+        .detach(|| rf::run(start, events, output_every))
+        .or_input_error(py)?;
     let n = out.t.len();
     let flat = |vs: &Vec<DVector<f64>>| -> Vec<f64> {
         vs.iter().flat_map(|v| v.iter().copied()).collect()

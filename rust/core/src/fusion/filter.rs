@@ -390,8 +390,15 @@ pub struct RunOutput {
     pub vme_unmatched: usize,
 }
 
-/// Runs the filter over `events` (sorted here by time, stable), from `filter`'s state.
-pub fn run(mut filter: RoverFilter, mut events: Vec<Event>) -> Result<RunOutput, FusionError> {
+/// Runs the filter over `events` (sorted here by time, stable), from `filter`'s state, recording
+/// the state after every `output_every`-th distinct time (and the last).
+pub fn run(
+    mut filter: RoverFilter,
+    mut events: Vec<Event>,
+    output_every: usize,
+) -> Result<RunOutput, FusionError> {
+    let output_every = output_every.max(1);
+    let mut distinct = 0usize;
     events.sort_by(|a, b| a.time().total_cmp(&b.time()).then(a.kind().cmp(&b.kind())));
     let mut out = RunOutput {
         t: Vec::new(),
@@ -465,6 +472,9 @@ pub fn run(mut filter: RoverFilter, mut events: Vec<Event>) -> Result<RunOutput,
         }
         let last_at_t = events.get(k + 1).is_none_or(|n| n.time() != t);
         if last_at_t {
+            distinct += 1;
+        }
+        if last_at_t && (distinct % output_every == 1 % output_every || k + 1 == events.len()) {
             let p = filter.filter().covariance()?;
             out.t.push(t);
             out.x.push(filter.x().clone());
