@@ -614,7 +614,10 @@ pub fn fusion_run<'py>(
     output_every: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     if output_every == 0 {
-        return Err(input_error(py, "output_every: expected an integer >= 1, got 0".into()));
+        return Err(input_error(
+            py,
+            "output_every: expected an integer >= 1, got 0".into(),
+        ));
     }
     let imu = rows::<6>(imu, "imu")?;
     let imu_t = times(imu_t, "imu_t", imu.len())?;
