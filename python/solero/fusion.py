@@ -134,6 +134,15 @@ def initial_state(
     The heading's uncertainty defaults small because position tracking is relative to the start;
     give ``yaw_sigma`` larger when the start heading is unknown.
     """
+    sigmas = {
+        "position_sigma": position_sigma,
+        "velocity_sigma": velocity_sigma,
+        "attitude_sigma": attitude_sigma,
+        "yaw_sigma": yaw_sigma,
+    }
+    for name, v in sigmas.items():
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{name}: expected a finite standard deviation > 0, got {v}")
     params = params if params is not None else FilterParams()
     p = params.to_dict()
     x0 = np.zeros(N_STATE)
@@ -155,10 +164,6 @@ def initial_state(
     var[STATE["sox"]] = var[STATE["soz"]] = p["odometry_scale_sigma"] ** 2
     var[STATE["cp"]] = var[STATE["p"]] + 1.0
     var[STATE["catt"]] = var[STATE["att"]] + 1.0
-    for name in ("position_sigma", "velocity_sigma", "attitude_sigma", "yaw_sigma"):
-        v = locals()[name]
-        if not (np.isfinite(v) and v > 0):
-            raise InputError(f"{name}: expected a finite standard deviation > 0, got {v}")
     return x0, np.diag(var)
 
 
@@ -292,11 +297,6 @@ def _empty(cols: int) -> np.ndarray:
     return np.zeros((0, cols))
 
 
-def _interp_incl(log: SensorLog) -> tuple[np.ndarray, np.ndarray]:
-    incl = log.inclinometer
-    return incl.t, np.column_stack([incl.roll, incl.pitch])
-
-
 def run(
     log: SensorLog | None = None,
     sensors: Sequence[str] = ("imu", "inclinometer", "odometry"),
@@ -366,7 +366,7 @@ def run(
     incl_t, incl = np.zeros(0), _empty(2)
     if "inclinometer" in sensors:
         need("inclinometer")
-        incl_t, incl = _interp_incl(log)
+        incl_t, incl = log.inclinometer.t, np.column_stack([log.inclinometer.roll, log.inclinometer.pitch])
     odo_t, odo = np.zeros(0), _empty(4)
     if "odometry" in sensors:
         if odometry is None:

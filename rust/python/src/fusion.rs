@@ -111,31 +111,39 @@ impl PyInformationFilter {
         R: &Bound<'py, PyAny>,
         gate: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.inner.x().len();
-        let zz = dvector(z, "z", None)?;
-        let m = zz.len();
-        let model = Evaluated {
-            hx: dvector(hx, "hx", Some(m))?,
-            jac: dmatrix(H, "H", Some(m), Some(n))?,
-            r: dmatrix(R, "R", Some(m), Some(m))?,
-        };
-        if let Some(g) = gate {
-            if !(g.is_finite() && g > 0.0) {
-                return Err(input_error(
-                    py,
-                    format!("gate: expected a NIS threshold > 0, got {g}"),
-                ));
-            }
-        }
+        let (zz, model) = evaluated(z, hx, H, R, self.inner.x().len())?;
+        check_gate(py, gate)?;
         let rep = self.inner.update(&model, &zz, gate).or_input_error(py)?;
-        let d = PyDict::new(py);
-        d.set_item(
-            "innovation",
-            vector_to_py(py, rep.innovation.iter().copied().collect()),
-        )?;
-        d.set_item("nis", rep.nis)?;
-        d.set_item("accepted", rep.accepted)?;
-        Ok(d)
+        report_to_py(py, &rep)
+    }
+}
+
+/// The generic update's arguments: `z`, and the model the caller evaluated at the mean.
+#[allow(non_snake_case)]
+fn evaluated(
+    z: &Bound<'_, PyAny>,
+    hx: &Bound<'_, PyAny>,
+    H: &Bound<'_, PyAny>,
+    R: &Bound<'_, PyAny>,
+    n: usize,
+) -> PyResult<(DVector<f64>, Evaluated)> {
+    let zz = dvector(z, "z", None)?;
+    let m = zz.len();
+    let model = Evaluated {
+        hx: dvector(hx, "hx", Some(m))?,
+        jac: dmatrix(H, "H", Some(m), Some(n))?,
+        r: dmatrix(R, "R", Some(m), Some(m))?,
+    };
+    Ok((zz, model))
+}
+
+fn check_gate(py: Python<'_>, gate: Option<f64>) -> PyResult<()> {
+    match gate {
+        Some(g) if !(g.is_finite() && g > 0.0) => Err(input_error(
+            py,
+            format!("gate: expected a NIS threshold > 0, got {g}"),
+        )),
+        _ => Ok(()),
     }
 }
 
@@ -530,21 +538,8 @@ impl PyRoverFilter {
         R: &Bound<'py, PyAny>,
         gate: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let zz = dvector(z, "z", None)?;
-        let m = zz.len();
-        let model = Evaluated {
-            hx: dvector(hx, "hx", Some(m))?,
-            jac: dmatrix(H, "H", Some(m), Some(idx::N))?,
-            r: dmatrix(R, "R", Some(m), Some(m))?,
-        };
-        if let Some(g) = gate {
-            if !(g.is_finite() && g > 0.0) {
-                return Err(input_error(
-                    py,
-                    format!("gate: expected a NIS threshold > 0, got {g}"),
-                ));
-            }
-        }
+        let (zz, model) = evaluated(z, hx, H, R, idx::N)?;
+        check_gate(py, gate)?;
         if t != self.inner.time() {
             return Err(input_error(
                 py,

@@ -133,29 +133,6 @@ impl InformationFilter {
             .clone())
     }
 
-    /// The variances, the diagonal of `P = Y^-1` (cheaper than the whole covariance: `n` solves).
-    pub fn variances(&self) -> DVector<f64> {
-        let n = self.x.len();
-        DVector::from_fn(n, |i, _| {
-            let mut e = DVector::zeros(n);
-            e[i] = 1.0;
-            self.factor.solve(&e)[i]
-        })
-    }
-
-    /// A block of the covariance: rows and columns `idx`.
-    pub fn covariance_block(&self, idx: &[usize]) -> DMatrix<f64> {
-        let n = self.x.len();
-        let mut e = DMatrix::zeros(n, idx.len());
-        for (c, &i) in idx.iter().enumerate() {
-            e[(i, c)] = 1.0;
-        }
-        let cols = self.factor.solve(&e);
-        symmetrise(&DMatrix::from_fn(idx.len(), idx.len(), |r, c| {
-            cols[(idx[r], c)]
-        }))
-    }
-
     /// Prediction: `x+ = f(x)` (given as `x_pred`) with Jacobian `F` and process noise `Q`.
     pub fn predict(
         &mut self,
