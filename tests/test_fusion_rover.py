@@ -75,7 +75,10 @@ def _apply(f, e):
 
 
 def test_the_eif_matches_the_filterpy_ekf_at_every_step(step_log):
-    params = F.params_for(step_log, gate_vme=None)
+    # nonzero bias means, so that both filters' reversion of the biases to them is compared too
+    params = F.params_for(
+        step_log, gate_vme=None, gyro_bias_mean_x=3e-3, gyro_bias_mean_z=-2e-3, accel_bias_mean_y=0.02
+    )
     x0, P0 = F.initial_state(step_log.meta["initial_pose"], params=params)
     t0 = min(step_log.imu.t[0], step_log.inclinometer.t[0]) - 0.01
     eif = F.RoverFilter(t0, x0, P0, params)
@@ -186,17 +189,24 @@ def test_euroc_imu_with_position_fixes_tracks_attitude_and_gyro_biases(shared_da
     r_gt = _core.quat_to_rotation_matrix(np.ascontiguousarray(gt[:, 4:8])) @ BODY_FROM_IMU.T
     q_gt = _core.rotation_matrix_to_quat(np.ascontiguousarray(r_gt))
     bg_gt = gt[:, 11:14] @ BODY_FROM_IMU.T
-    # a MAV's IMU: propeller vibration (measured: ~0.1 rad/s and ~1 m/s² at rest) dominates the
-    # sensors' own noise densities, and the motion is faster than a rover's
+    # static initialisation: the MAV sits still for its first second; the gyro mean is the turn-on
+    # bias, which the Gauss-Markov bias reverts to (with the default zero mean, ADIS16448's 0.077 rad/s
+    # on one axis is pulled towards zero at 8e-5 rad/s per second: measured, 4.7 deg RMS instead of 0.8).
+    bias0 = gyro[t_imu < 1.0].mean(axis=0)
+    # a MAV's IMU: propeller vibration at ~20 Hz (measured at rest: 0.02-0.08 rad/s and 0.16-1.1 m/s²)
+    # dominates the sensors' own noise densities; a MAV's rates and accelerations do not revert to rest
+    # within a second, so they are near random walks (tau 1e4 s; sigma = sqrt(q tau / 2) with
+    # q = 15 rad²/s³ and 4 m²/s⁵). The accelerometers' 4 m/s² per sample (0.28 m/s²/sqrt(Hz)) is
+    # where the attitude error is flat (0.80-0.86 deg for 3 to 5 m/s²).
     params = F.FilterParams(
-        rate_tau_s=0.3, rate_sigma=1.5, acceleration_tau_s=0.5, acceleration_sigma=1.0,
-        gyro_sigma=0.2, accel_sigma=1.5, gyro_bias_sigma=0.1, accel_bias_sigma=0.2, velocity_noise=1e-3,
+        rate_tau_s=1e4, rate_sigma=274.0, acceleration_tau_s=1e4, acceleration_sigma=141.0,
+        gyro_sigma=0.14, accel_sigma=4.0, gyro_bias_sigma=3e-3, accel_bias_tau_s=1e5, accel_bias_sigma=0.5,
+        gyro_bias_mean_x=bias0[0], gyro_bias_mean_y=bias0[1], gyro_bias_mean_z=bias0[2], velocity_noise=1e-3,
     )  # fmt: skip
     x0, P0 = F.initial_state(np.concatenate([gt[0, 1:4], q_gt[0]]), params=params, attitude_sigma=0.05, yaw_sigma=0.05)
-    # static initialisation: the MAV sits still for its first second; the gyro mean is the bias
-    still = t_imu < 1.0
-    x0[F.STATE["bg"]] = gyro[still].mean(axis=0)
+    x0[F.STATE["bg"]] = bias0
     P0[F.STATE["bg"], F.STATE["bg"]] = np.eye(3) * 2e-3**2
+    P0[F.STATE["ba"], F.STATE["ba"]] = np.eye(3) * 0.2**2  # the turn-on accelerometer bias is unknown
     f = F.RoverFilter(t_imu[0], x0, P0, params)
     H = np.zeros((3, 30))
     H[:, F.STATE["p"]] = np.eye(3)
@@ -224,8 +234,9 @@ def test_euroc_imu_with_position_fixes_tracks_attitude_and_gyro_biases(shared_da
         f"tilt RMS {rms(tilt[late]):.2f}° (max {tilt[late].max():.2f}°); gyro bias - ground truth: "
         f"mean |.| {np.abs(bias[late]).mean(axis=0).round(4)} rad/s"
     )
+    assert rms(err[late]) < 1.0, "the attitude error after convergence (issue #7: below 1 degree)"
     assert rms(tilt[late]) < 1.0
-    assert np.all(np.abs(bias[late]).mean(axis=0) < 3e-3)
+    assert np.all(np.abs(bias[late]).mean(axis=0) < 2e-3), "gyro biases against vicon2gt's recomputed ones"
 
 
 def test_a_lower_output_rate_records_the_same_states(step_log):

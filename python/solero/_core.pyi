@@ -298,7 +298,9 @@ class FilterParams:
     ``position_noise``, ``velocity_noise``, ``attitude_noise``, ``gravity``, ``gyro_sigma``,
     ``accel_sigma``, ``inclinometer_sigma``, ``odometry_sigma``, ``odometry_accel_gain``, ``odometry_rate_gain``,
     ``odometry_yaw_sigma``, ``odometry_yaw_gain``, ``lever_arm_x``, ``lever_arm_y``, ``lever_arm_z``
-    (the IMU's position relative to O, body frame, m), ``gate_gyro``, ``gate_accel``, ``gate_inclinometer``,
+    (the IMU's position relative to O, body frame, m), ``gyro_bias_mean_x``, ``gyro_bias_mean_y``,
+    ``gyro_bias_mean_z``, ``accel_bias_mean_x``, ``accel_bias_mean_y``, ``accel_bias_mean_z`` (what the
+    biases revert to), ``gate_gyro``, ``gate_accel``, ``gate_inclinometer``,
     ``gate_odometry``, ``gate_vme``, ``gate_position`` (gates: NIS thresholds or None).
 
     Raises:

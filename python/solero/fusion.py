@@ -37,7 +37,10 @@ narrower process would refuse); gyro biases 1000 s, 0.01 rad/s; accelerometer bi
 (m/s)² per m/s², yaw 1.5e-2 rad/s + 5e-2 (rad/s)² per rad/s (3D-Odometry's errors against the
 simulator's truth at 10 Hz: centimetres per second, systematic where a wheel climbs), plus
 ``odometry_rate_gain`` (m/s)² per rad/s of angular rate (an extension; 0, off); gravity
-9.81; gates: VME 22.458 (chi-square, 6 dof, 99.9%), none elsewhere.
+9.81; gates: VME 22.458 (chi-square, 6 dof, 99.9%), none elsewhere. The biases revert to
+``gyro_bias_mean_x/y/z`` and ``accel_bias_mean_x/y/z`` (zero by default; set them to the turn-on
+biases, for example the gyro mean at rest, when those are large: a Gauss-Markov bias about zero
+pulls a real 0.077 rad/s bias towards zero at 8e-5 rad/s per second with tau 1000 s).
 
 >>> import numpy as np
 >>> from solero.fusion import RoverFilter, initial_state

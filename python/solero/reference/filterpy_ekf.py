@@ -158,6 +158,7 @@ class ReferenceEKF:
         xn[ATT + 2] = _wrap(xn[ATT + 2])
         F[ATT : ATT + 3, ATT : ATT + 3] = np.eye(3) + euler_rates_jacobian(att, w) * dt
         F[ATT : ATT + 3, W : W + 3] = e * dt
+        means = {name: np.array([p[f"{name}_mean_{c}"] for c in "xyz"]) for name in ("gyro_bias", "accel_bias")}
         for start, n, name in (
             (W, 3, "rate"),
             (A, 3, "acceleration"),
@@ -167,8 +168,9 @@ class ReferenceEKF:
             (SOX, 2, "odometry_scale"),
         ):
             phi, q = self._gm(name, dt)
+            mean = means.get(name, np.zeros(3))
             for i in range(start, start + n):
-                xn[i] = phi * x[i]
+                xn[i] = mean[i - start] + phi * (x[i] - mean[i - start])
                 F[i, i] = phi
                 Q[i, i] = q
         if self.clone_pending:

@@ -190,6 +190,15 @@ macro_rules! gate_fields {
     };
 }
 
+macro_rules! vector_fields {
+    ($($name:literal, $f:ident, $c:ident);* $(;)?) => {
+        [$(
+            ($name, (|p: &PyFilterParams| Some(p.model.$f.$c)) as fn(&PyFilterParams) -> Option<f64>,
+             (|p: &mut PyFilterParams, v: Option<f64>| p.model.$f.$c = v.unwrap_or(f64::NAN)) as fn(&mut PyFilterParams, Option<f64>)),
+        )*]
+    };
+}
+
 fn fields() -> Vec<Field> {
     let mut out: Vec<Field> = Vec::new();
     out.extend(gm_fields![
@@ -214,23 +223,16 @@ fn fields() -> Vec<Field> {
         "odometry_yaw_sigma", odometry_yaw_sigma;
         "odometry_yaw_gain", odometry_yaw_gain;
     ]);
-    out.extend([
-        (
-            "lever_arm_x",
-            (|p: &PyFilterParams| Some(p.model.lever_arm.x)) as fn(&PyFilterParams) -> Option<f64>,
-            (|p: &mut PyFilterParams, v: Option<f64>| p.model.lever_arm.x = v.unwrap_or(f64::NAN))
-                as fn(&mut PyFilterParams, Option<f64>),
-        ),
-        (
-            "lever_arm_y",
-            |p: &PyFilterParams| Some(p.model.lever_arm.y),
-            |p: &mut PyFilterParams, v: Option<f64>| p.model.lever_arm.y = v.unwrap_or(f64::NAN),
-        ),
-        (
-            "lever_arm_z",
-            |p: &PyFilterParams| Some(p.model.lever_arm.z),
-            |p: &mut PyFilterParams, v: Option<f64>| p.model.lever_arm.z = v.unwrap_or(f64::NAN),
-        ),
+    out.extend(vector_fields![
+        "lever_arm_x", lever_arm, x;
+        "lever_arm_y", lever_arm, y;
+        "lever_arm_z", lever_arm, z;
+        "gyro_bias_mean_x", gyro_bias_mean, x;
+        "gyro_bias_mean_y", gyro_bias_mean, y;
+        "gyro_bias_mean_z", gyro_bias_mean, z;
+        "accel_bias_mean_x", accel_bias_mean, x;
+        "accel_bias_mean_y", accel_bias_mean, y;
+        "accel_bias_mean_z", accel_bias_mean, z;
     ]);
     out.extend(gate_fields![
         "gate_gyro", gyro;

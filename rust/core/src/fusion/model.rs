@@ -25,7 +25,8 @@
 //! `p, v` integrate `a` (constant over a step), `att` integrates `w` through the Euler-rate matrix
 //! `E(att)`; the rates, accelerations, biases and scale errors are first-order Gauss-Markov processes
 //! `x(t + dt) = exp(-dt / tau) x(t) + w`, `Var w = sigma² (1 - exp(-2 dt / tau))` (`sigma` the
-//! stationary standard deviation), the paper's choice. Small white noise densities on `p, v, att`
+//! stationary standard deviation), the paper's choice; the biases revert to their configured means
+//! (`gyro_bias_mean`, `accel_bias_mean`: the turn-on biases; zero by default), the rest to zero. Small white noise densities on `p, v, att`
 //! account for what the discretisation neglects. The clone is constant, except in the first
 //! prediction after a camera image, where it is overwritten by the pose at the image time (a delayed
 //! state: the old clone is marginalised out, the new one is exactly correlated with the pose).
@@ -132,6 +133,12 @@ pub struct ModelParams {
     pub odometry_yaw_gain: f64,
     /// Position of the IMU relative to O in the body frame, m (the lever arm).
     pub lever_arm: Vector3<f64>,
+    /// The values the gyro and accelerometer biases revert to, rad/s and m/s² (the turn-on biases,
+    /// for example from a static initialisation): a Gauss-Markov bias is `mean + b` with `b`
+    /// zero-mean. Zero by default; a large real bias with a zero mean would be pulled towards zero
+    /// at `|b| / tau` (EuRoC's ADIS16448: 0.077 rad/s on one axis, 8e-5 rad/s per second at 1000 s).
+    pub gyro_bias_mean: Vector3<f64>,
+    pub accel_bias_mean: Vector3<f64>,
 }
 
 impl Default for ModelParams {
@@ -174,6 +181,8 @@ impl Default for ModelParams {
             odometry_yaw_sigma: 1.5e-2,
             odometry_yaw_gain: 5e-2,
             lever_arm: Vector3::zeros(),
+            gyro_bias_mean: Vector3::zeros(),
+            accel_bias_mean: Vector3::zeros(),
         }
     }
 }
@@ -220,6 +229,12 @@ impl ModelParams {
         }
         if !self.lever_arm.iter().all(|v| v.is_finite()) {
             return Err("lever_arm_x/y/z: must be finite".into());
+        }
+        if !self.gyro_bias_mean.iter().all(|v| v.is_finite()) {
+            return Err("gyro_bias_mean_x/y/z: must be finite".into());
+        }
+        if !self.accel_bias_mean.iter().all(|v| v.is_finite()) {
+            return Err("accel_bias_mean_x/y/z: must be finite".into());
         }
         for (name, v) in [
             ("gravity", self.gravity),
@@ -395,18 +410,21 @@ pub fn predict(
     let fa = Matrix3::identity() + euler_rate_jacobian(&att, &w) * dt;
     put3(&mut f, ATT, ATT, &fa);
     put3(&mut f, ATT, W, &(e * dt));
+    let zero = [0.0; 3];
+    let (gbm, abm): ([f64; 3], [f64; 3]) = (p.gyro_bias_mean.into(), p.accel_bias_mean.into());
     let gm = [
-        (W, 3, p.rate),
-        (A, 3, p.accel),
-        (BG, 3, p.gyro_bias),
-        (BA, 3, p.accel_bias),
-        (SGZ, 1, p.gyro_scale),
-        (SOX, 2, p.odometry_scale),
+        (W, 3, p.rate, &zero),
+        (A, 3, p.accel, &zero),
+        (BG, 3, p.gyro_bias, &gbm),
+        (BA, 3, p.accel_bias, &abm),
+        (SGZ, 1, p.gyro_scale, &zero),
+        (SOX, 2, p.odometry_scale, &zero),
     ];
-    for (start, len, g) in gm {
+    for (start, len, g, mean) in gm {
         let (phi, var) = g.discrete(dt);
         for i in start..start + len {
-            xn[i] = phi * x[i];
+            let m = mean[i - start];
+            xn[i] = m + phi * (x[i] - m);
             f[(i, i)] = phi;
             q[(i, i)] = var;
         }
@@ -769,6 +787,37 @@ mod tests {
         let back = nalgebra::Rotation3::new(Vector3::new(z[3], z[4], z[5]));
         assert!((Vector3::new(z[0], z[1], z[2]) - t).norm() < 1e-12);
         assert!((back.matrix() - rrel).abs().max() < 1e-12);
+    }
+
+    #[test]
+    fn biases_revert_to_their_means_and_the_rest_to_zero() {
+        let p = ModelParams {
+            gyro_bias_mean: Vector3::new(-0.077, 0.02, -0.002),
+            accel_bias_mean: Vector3::new(0.0, 0.15, 0.0),
+            ..ModelParams::default()
+        };
+        let mut x = DVector::zeros(idx::N);
+        for i in 0..3 {
+            x[idx::BG + i] = p.gyro_bias_mean[i];
+            x[idx::BA + i] = p.accel_bias_mean[i];
+            x[idx::W + i] = 0.3;
+        }
+        let (xn, f, _) = predict(&p, &x, 10.0, false);
+        for i in 0..3 {
+            assert_eq!(
+                xn[idx::BG + i],
+                p.gyro_bias_mean[i],
+                "a bias at its mean stays there"
+            );
+            assert_eq!(xn[idx::BA + i], p.accel_bias_mean[i]);
+            assert!(xn[idx::W + i] < 0.3 * 1e-6, "rates revert to zero");
+        }
+        // off the mean, the deviation decays with exp(-dt / tau); the Jacobian is that factor
+        x[idx::BG] += 0.01;
+        let (xn, _, _) = predict(&p, &x, 10.0, false);
+        let phi = (-10.0 / p.gyro_bias.tau_s).exp();
+        assert!((xn[idx::BG] - (p.gyro_bias_mean[0] + 0.01 * phi)).abs() < 1e-15);
+        assert!((f[(idx::BG, idx::BG)] - phi).abs() < 1e-15);
     }
 
     #[test]
