@@ -146,3 +146,71 @@ def test_a_dropped_stereo_frame_is_bridged_and_a_duplicated_one_refused(stereo_l
     dup = np.insert(np.arange(len(st.t)), 3, 3)
     with pytest.raises(InputError, match="strictly increasing"):
         _edit(stereo_log, "stereo", t=st.t[dup], left=st.left[dup], right=st.right[dup])
+
+
+def test_nees_returns_inside_its_bounds_after_each_fault():
+    """On data drawn from the filter's own model (10 runs of 40 s), three faults, each followed by
+    a quiet time: wheels slipping (odometry 1 m/s too fast for 1 s at 10 s), an encoder dropout (no
+    odometry for 2 s at 20 s), and a shock (one IMU sample 1 rad/s and 5 m/s² off at 30 s), with
+    the 99.9% gates on odometry and the IMU. The gates flag the slip and the shock; the run-averaged
+    NEES (p, v, att: 9 dof) is back inside its two-sided 95% bounds 3-8 s after each fault."""
+    from scipy.stats import chi2
+
+    from solero.reference.filterpy_ekf import simulate_model
+
+    gates = {"gate_odometry": chi2.ppf(0.999, 4), "gate_accel": chi2.ppf(0.999, 3), "gate_gyro": chi2.ppf(0.999, 3)}
+    params = fusion.FilterParams(
+        rate_sigma=0.2, acceleration_sigma=0.2, gyro_bias_sigma=0.005, accel_bias_sigma=0.05, **gates
+    )
+    runs, slip, shock = 10, (10.0, 11.0), 30.0
+    series, rejected_slip, rejected_shock = [], 0, 0
+    for k in range(runs):
+        x0, P0, rows = simulate_model(params, 100 + k, 40.0)
+        f = fusion.RoverFilter(0.0, x0, P0, params)
+        nees, times = [], []
+        for r in rows:
+            t = r["t"]
+            gyro, accel = r["imu"]
+            if abs(t - shock) < 0.005:
+                gyro, accel = gyro + [0.0, 0.0, 1.0], accel + [5.0, 0.0, 0.0]
+            g, a = f.update_imu(t, gyro, accel)
+            if abs(t - shock) < 0.005:
+                rejected_shock += (not g["accepted"]) + (not a["accepted"])
+            if "incl" in r:
+                f.update_inclinometer(t, *r["incl"])
+            if "odo" in r and not 20.0 <= t < 22.0:
+                v, yaw_rate = r["odo"]
+                if slip[0] <= t < slip[1]:
+                    v = v + [1.0, 0.0, 0.0]
+                d = f.update_odometry(t, v, yaw_rate)
+                rejected_slip += slip[0] <= t < slip[1] and not d["accepted"]
+            if abs(t * 10 - round(t * 10)) < 1e-6:
+                e = f.x[:9] - r["x"][:9]
+                e[8] = (e[8] + np.pi) % (2 * np.pi) - np.pi
+                nees.append(float(e @ np.linalg.solve(f.P[:9, :9], e)))
+                times.append(t)
+        series.append(nees)
+    avg, times = np.mean(series, axis=0), np.asarray(times)
+    lo, hi = chi2.ppf(0.025, runs * 9) / runs, chi2.ppf(0.975, runs * 9) / runs
+
+    def inside(a: float, b: float) -> float:
+        m = (times >= a) & (times < b)
+        return float(np.mean((avg[m] >= lo) & (avg[m] <= hi)))
+
+    windows = {
+        "before": (0, 10),
+        "after the slip": (14, 19),
+        "after the dropout": (25, 30),
+        "after the shock": (33, 38),
+    }
+    fractions = {name: inside(*w) for name, w in windows.items()}
+    during = float(avg[(times >= 20) & (times < 25)].max())
+    print(
+        f"\nNEES bounds {lo:.2f}-{hi:.2f}; inside: "
+        + ", ".join(f"{n} {100 * v:.0f}%" for n, v in fractions.items())
+        + f"; peak in and after the dropout {during:.1f}; gated: {rejected_slip}/{runs * 10} slipping odometry, "
+        f"{rejected_shock}/{2 * runs} shocked IMU updates"
+    )
+    assert rejected_slip >= 0.8 * runs * 10, "the gate flags the slipping odometry"
+    assert rejected_shock == 2 * runs, "the gates flag both halves of the shocked IMU sample"
+    assert all(v >= 0.9 for v in fractions.values()), fractions

@@ -78,6 +78,7 @@ def run_with_contacts(
     max_contact_angle_rad: float = 0.9,
     ground_memory_m: float = 0.0,
     link_rotation_noise_rad: float = 1.7e-3,
+    heading_from_steering: bool = False,
 ) -> OdometryResult:
     """Odometry over a whole log, in one call into Rust.
 
@@ -143,6 +144,7 @@ def run_with_contacts(
         float(max_contact_angle_rad),
         float(ground_memory_m),
         float(link_rotation_noise_rad),
+        bool(heading_from_steering),
     )
     traj = Trajectory(t, out["poses"], name=f"odometry ({method})")
     return OdometryResult(traj, out["contact_angle"], out["contact_updated"])
