@@ -191,6 +191,7 @@ def odometry_run(
     max_contact_angle_rad: float = 0.9,
     ground_memory_m: float = 0.0,
     link_rotation_noise_rad: float = 1.7e-3,
+    heading_from_steering: bool = False,
 ) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.bool_]]:
     """3D-Odometry (``method="3d"``) or the standard method over ``N`` cycles: ``t (N,)`` s,
     ``wheel_angle (N, 6)``, ``bogie (N, 2)``, ``fork (N,)``, ``steering (N, 2)``, ``roll (N,)``, ``pitch (N,)`` rad;
@@ -228,6 +229,7 @@ class Odometry:
         max_contact_angle_rad: float = 0.9,
         ground_memory_m: float = 0.0,
         link_rotation_noise_rad: float = 1.7e-3,
+        heading_from_steering: bool = False,
     ) -> None: ...
     def update(
         self,
