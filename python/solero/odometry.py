@@ -100,6 +100,9 @@ def run_with_contacts(
             body's (0: off); strong kinematic measurements at edges override it.
         link_rotation_noise_rad: standard deviation of a bogie link's measured rotation over one
             step (default: the simulator's 12-bit bogie sensors and inclinometer, both ends).
+        heading_from_steering: the heading change from the steered front and rear wheels instead of
+            the difference of the two bogies (3D-Odometry only; on the full-3D hills run it was
+            worse: 22.8° against 8.8° at the goal, the steered wheels slip sideways).
 
     Raises:
         InputError: an unknown method, missing streams, mismatched lengths, non-finite readings,
