@@ -25,7 +25,9 @@ import mujoco
 import numpy as np
 
 from .. import WHEEL_NAMES, traction
+from ..log import SensorLog
 from ..sim import Rover, Terrain
+from ..sim.control import PurePursuit
 from . import ClaimResult, Context, Experiment, ExperimentResult, register
 
 FRICTIONS = (1.0, 0.8, 0.6, 0.4, 0.3)
@@ -185,16 +187,45 @@ def surface(name: str, friction: float, seed: int = 0) -> Terrain:
     raise InputError(f"terrain: expected 'hills', 'rocks' or 'stepNN' (NN cm), got {name!r}")
 
 
+RUN_OUT_M = 0.7  # how far past the end of the measured run the path goes (twice the look-ahead)
+
+
+def drive_straight(rover: Rover, distance_m: float, speed: float = 0.1, timeout: float | None = None) -> SensorLog:
+    """Drives ``rover`` along the world x axis until its centre has passed ``x = distance_m`` (or
+    ``timeout`` s) and returns the log (``meta["completed"]``: the distance was reached).
+
+    The path follower aims at a point :data:`RUN_OUT_M` beyond the end, so the run ends at cruise
+    speed on the straight line. Aimed at the end itself (``Rover.drive``), pure pursuit homes onto
+    the goal point: once the goal is inside its look-ahead, the curvature ``2 sin(a) / d`` grows
+    as the distance ``d`` shrinks, and a lateral offset of 3-4 cm turns into a 0.5 m-radius turn
+    (curvature at its 2 /m limit, 28° steering) over the last 0.3 m, with a slow-down below
+    0.07 m. That skid-steered hook is not the paper's straight traverse of a 3D surface (Fig. 7);
+    on the hills it made 30-45 % of both controllers' mean slip."""
+    follower = PurePursuit([(distance_m + RUN_OUT_M, 0.0)], speed)
+    limit = timeout if timeout is not None else distance_m / speed * 1.8 + 10
+    reached = False
+    for _ in range(int(limit * rover.controller.rate_hz)):
+        x, y, yaw = rover.true_pose()
+        if x >= distance_m:
+            reached = True
+            break
+        v, k, _ = follower.command(x, y, yaw)
+        rover.step(v, k)
+    reason = f"passed x = {distance_m:g} m" if reached else f"timeout after {limit:.1f} s"
+    return rover.log(completed=reached, reason=reason)
+
+
 def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, distance_m: float = 3.5) -> dict:
     """One run: ``controller`` drives ``distance_m`` straight ahead over ``surface(terrain,
-    friction, seed)`` at 0.1 m/s. Returns the numbers of the table (slip at cruise speed;
-    ``mean_slip_per_wheel`` is -1 for a wheel never in contact) and the slip series."""
+    friction, seed)`` at 0.1 m/s (:func:`drive_straight`). Returns the numbers of the table (slip
+    at cruise speed; ``mean_slip_per_wheel`` is -1 for a wheel never in contact) and the slip
+    series."""
     rover = Rover(surface(terrain, friction, seed), controller=controller, seed=seed)
-    log = rover.drive([(distance_m, 0.0)], speed=0.1, timeout=distance_m / 0.1 * 1.8 + 10)
+    log = drive_straight(rover, distance_m, 0.1)
     w = log.wheels
-    # Slip counts where a wheel touches the ground while the rover is commanded its cruise speed:
-    # the final slow-down to the goal makes the slip ratio's denominator tiny (|s| -> 1 on
-    # millimetres), which says nothing about traction.
+    # Slip counts where a wheel touches the ground while the rover is commanded its cruise speed
+    # (a slow-down would make the slip ratio's denominator tiny, |s| -> 1 on millimetres, which
+    # says nothing about traction).
     cruise = np.asarray(log.commands.speed) >= 0.095
     contact = w.in_contact & cruise[:, None]
     slip = np.where(contact, np.abs(w.slip), np.nan)
