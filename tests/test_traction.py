@@ -256,3 +256,34 @@ def test_controller_names_and_variants():
 
 def test_traction_is_exported():
     assert solero.traction is tr
+
+
+# ------------------------------------------------------------------------------- the experiment
+def test_slip_over_distance_weighs_each_stretch_alike_not_each_second():
+    """The Fig. 7 mean: 1 m at 1 % slip, then 10 s stalled at |s| = 1 in one place, counts that
+    place as one 1 cm bin (mean ~2 %), where a time mean would give ~84 %."""
+    from solero.experiments.traction import slip_over_distance
+
+    moving = np.linspace(0.0, 0.999, 100)  # 1 m in 100 samples at 1 %
+    stalled = np.full(500, 1.0)  # then 500 samples at x = 1 m, wheels spinning
+    progress = np.concatenate([moving, stalled])
+    slip = np.concatenate([np.full((100, 6), 0.01), np.full((500, 6), 1.0)])
+    slip[:10, 2] = np.nan  # a wheel off the ground: not counted where it is off
+    binned = slip_over_distance(progress, slip)
+    assert binned.shape == (101, 6)
+    assert np.isnan(binned[0, 2]) and not np.isnan(binned[0, 1])
+    # 100 bins at 1 % (10 of wheel 2's off the ground), one at 100 %, six wheels
+    assert math.isclose(np.nanmean(binned), (590 * 0.01 + 6 * 1.0) / 596, rel_tol=1e-9)
+    assert np.nanmean(slip) > 0.8
+
+
+def test_drive_straight_ends_past_the_distance_on_the_line_at_cruise_speed():
+    """No homing onto a goal point: the command stays at cruise speed and nearly straight."""
+    from solero.experiments.traction import drive_straight
+
+    rover = Rover(Terrain.hills(seed=2, amplitude=0.03, friction=0.8), controller="reactive")
+    log = drive_straight(rover, 0.6, 0.1)
+    assert log.meta["completed"], log.meta["reason"]
+    assert 0.6 <= log.truth.positions[-1, 0] < 0.61
+    assert np.all(log.commands.speed == 0.1)
+    assert np.max(np.abs(log.commands.curvature)) < 0.5

@@ -215,6 +215,30 @@ def drive_straight(rover: Rover, distance_m: float, speed: float = 0.1, timeout:
     return rover.log(completed=reached, reason=reason)
 
 
+SLIP_BIN_M = 0.01  # distance bin of the slip-over-distance curve (Fig. 7's axis)
+
+
+def slip_over_distance(progress: np.ndarray, slip: np.ndarray, bin_m: float = SLIP_BIN_M) -> np.ndarray:
+    """Fig. 7's curve: ``(K, 6)`` mean slip of each wheel in each ``bin_m`` of progress along the
+    path (NaN where a wheel had no contact in a bin), from ``progress (N,)`` (m, non-decreasing)
+    and ``slip (N, 6)`` (NaN where not counted).
+
+    Its mean weighs every stretch of the traverse alike, as the paper's slip-over-distance figure
+    does. A mean over time instead weighs each place by the time spent there: a rover stalled at a
+    rock, wheels spinning, adds |s| = 1 (the ground speed is zero, whatever the wheels do) for as
+    long as the run lasts, so in a run that ends stalled the time mean is the stalled fraction of
+    the run (55 % at the rocks at μ 0.3 for both controllers) and says nothing of the traverse."""
+    k = np.floor(np.asarray(progress) / bin_m).astype(int)
+    k -= k.min()
+    counts = np.zeros((k.max() + 1, slip.shape[1]))
+    sums = np.zeros_like(counts)
+    ok = ~np.isnan(slip)
+    for i in range(slip.shape[1]):
+        np.add.at(counts[:, i], k[ok[:, i]], 1.0)
+        np.add.at(sums[:, i], k[ok[:, i]], slip[ok[:, i], i])
+    return np.where(counts > 0, sums / np.maximum(counts, 1.0), np.nan)
+
+
 def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, distance_m: float = 3.5) -> dict:
     """One run: ``controller`` drives ``distance_m`` straight ahead over ``surface(terrain,
     friction, seed)`` at 0.1 m/s (:func:`drive_straight`). Returns the numbers of the table (slip
@@ -235,10 +259,13 @@ def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, di
     enc = log.encoders.wheel_angle
     torque = log.commands.torque
     work = np.sum(np.clip(torque[:-1] * np.diff(enc, axis=0), 0, None))
+    progress = np.maximum.accumulate(pos[:, 0] - pos[0, 0])  # along the path (world x), never back
     with warnings.catch_warnings():  # a wheel that never touched: NaN, on purpose
         warnings.simplefilter("ignore", RuntimeWarning)
-        mean_slip, peak_slip = float(np.nanmean(slip)), float(np.nanmax(slip))
-        per_wheel = np.nanmean(slip, axis=0)
+        binned = slip_over_distance(progress, slip)
+        mean_slip, peak_slip = float(np.nanmean(binned)), float(np.nanmax(slip))
+        per_wheel = np.nanmean(binned, axis=0)
+        mean_slip_time = float(np.nanmean(slip))
     cell = {
         "terrain": terrain,
         "friction": float(friction),
@@ -251,6 +278,7 @@ def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, di
         "mean_slip": mean_slip,
         "peak_slip": peak_slip,
         "mean_slip_per_wheel": np.nan_to_num(per_wheel, nan=-1.0).tolist(),
+        "mean_slip_time": mean_slip_time,
         "energy_j": float(work),
         "duration_s": float(log.truth.t[-1] - log.truth.t[0]),
     }
@@ -258,8 +286,8 @@ def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, di
         cell["median_solve_us"] = float(np.median(rover.controller.solve_times) * 1e6)
         cell["optimiser_flags"] = dict(rover.controller.flags)
     # Slip over distance, decimated for the figure (Fig. 7).
-    k = max(1, len(travelled) // 400)
-    cell["series"] = {"distance": travelled[::k].tolist(), "slip": np.nan_to_num(slip[::k]).tolist()}
+    k = max(1, len(progress) // 400)
+    cell["series"] = {"distance": progress[::k].tolist(), "slip": np.nan_to_num(slip[::k]).tolist()}
     return cell
 
 
@@ -284,6 +312,7 @@ def _pairs(cells: list[dict]) -> list[dict]:
                 "predictive_completed": p["completed"],
                 "reactive_completed": r["completed"],
                 "mean_slip": {"predictive": p["mean_slip"], "reactive": r["mean_slip"]},
+                "mean_slip_time": {"predictive": p.get("mean_slip_time"), "reactive": r.get("mean_slip_time")},
                 "peak_slip": {"predictive": p["peak_slip"], "reactive": r["peak_slip"]},
                 "energy_j": {"predictive": p["energy_j"], "reactive": r["energy_j"]},
                 "advantage": r["mean_slip"] - p["mean_slip"],
@@ -308,7 +337,9 @@ def slip_claims(cells: list[dict]) -> tuple[list[ClaimResult], list[dict]]:
         f"mean slip predictive vs reactive — {text}; lower in {sum(less)}/{len(valid)} valid experiments",
         (all(less) if valid else None),
         "Straight 3.5 m at 0.1 m/s (quick: 1.2 m) over solero.sim 3D surfaces; slip = |s| of each wheel "
-        "in contact at cruise speed, averaged over wheels and time; valid when the final positions are within 0.1 m.",
+        "in contact at cruise speed, averaged over wheels and over distance (the mean of Fig. 7's slip-over-distance "
+        "curves, 1 cm bins of progress along the path; the time means are in the table as mean_slip_time); valid "
+        "when the final positions are within 0.1 m.",
     )
     # Advantage against friction: the mean advantage per friction (over terrains and seeds).
     fr = sorted({p["friction"] for p in pairs}, reverse=True)
