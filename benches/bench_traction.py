@@ -63,9 +63,11 @@ def main() -> int:
     return 0
 
 
-def bench(geom: solero.RoverGeometry, seq: list[tr.TractionState], variant: str, scipy_cycles: int) -> None:
+def measure(geom: solero.RoverGeometry, seq: list[tr.TractionState], variant: str, scipy_cycles: int) -> dict:
+    """Median wall time per cycle of solero (warm-started, from Python) and of the scipy
+    formulation on every ``len(seq) // scipy_cycles``-th state, with the LP counts and the largest
+    difference of the optimum."""
     opt = tr.TorqueOptimizer(geom, variant=variant)
-    print(f"[variant {variant!r}]")
     wall, inner, lps, ratios = [], [], [], []
     for s in seq:
         t0 = time.perf_counter()
@@ -84,15 +86,30 @@ def bench(geom: solero.RoverGeometry, seq: list[tr.TractionState], variant: str,
         ref_wall.append(time.perf_counter() - t0)
         if np.isfinite(ratios[i]):
             diffs.append(abs(ref - ratios[i]))
-    med, med_in, med_ref = statistics.median(wall), statistics.median(inner), statistics.median(ref_wall)
+    return {
+        "solero_s": statistics.median(wall),
+        "solero_inner_s": statistics.median(inner),
+        "scipy_s": statistics.median(ref_wall),
+        "scipy_cycles": len(ref_wall),
+        "lp_median": statistics.median(lps),
+        "lp_mean": float(np.mean(lps)),
+        "optimal_fraction": float(np.isfinite(ratios).mean()),
+        "max_ratio_difference": max(diffs) if diffs else float("nan"),
+    }
+
+
+def bench(geom: solero.RoverGeometry, seq: list[tr.TractionState], variant: str, scipy_cycles: int) -> None:
+    print(f"[variant {variant!r}]")
+    m = measure(geom, seq, variant, scipy_cycles)
+    med, med_in, med_ref = m["solero_s"], m["solero_inner_s"], m["scipy_s"]
     print(
         f"solero (warm-started, from Python) median {med * 1e6:8.1f} µs per cycle  (Rust inside: {med_in * 1e6:.1f} µs)"
     )
     print(
-        f"  LPs per cycle: median {statistics.median(lps):.0f}, mean {np.mean(lps):.2f}; optimal in {np.isfinite(ratios).mean() * 100:.0f} % of cycles"
+        f"  LPs per cycle: median {m['lp_median']:.0f}, mean {m['lp_mean']:.2f}; optimal in {m['optimal_fraction'] * 100:.0f} % of cycles"
     )
-    print(f"scipy HiGHS bisection            median {med_ref * 1e6:8.1f} µs per cycle ({len(ref_wall)} cycles)")
-    print(f"ratio scipy/solero: {med_ref / med:.1f}x; largest |ratio difference| {max(diffs):.2e}")
+    print(f"scipy HiGHS bisection            median {med_ref * 1e6:8.1f} µs per cycle ({m['scipy_cycles']} cycles)")
+    print(f"ratio scipy/solero: {med_ref / med:.1f}x; largest |ratio difference| {m['max_ratio_difference']:.2e}")
 
 
 if __name__ == "__main__":
