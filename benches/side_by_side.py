@@ -1,0 +1,373 @@
+"""solero against its references, side by side in one process on the same inputs.
+
+1. The EIF (``solero.fusion.RoverFilter``) against the filterpy EKF of the same model
+   (``solero.reference.filterpy_ekf.ReferenceEKF``): one cycle (predict + IMU + odometry update)
+   on the readings of ``bench_fusion.py``, and how far the two states end apart.
+2. The stereo VME (``solero.vision.StereoVME``) against the OpenCV reference
+   (``solero.reference.opencv_vme``) on the rendered pairs of ``bench_vision.py``: time per pair,
+   drift of the chained motions and median per-motion error.
+3. The torque optimiser (``solero.traction.TorqueOptimizer``, warm-started) against the scipy
+   HiGHS bisection of ``tests/test_traction.py`` on the states of ``bench_traction.py``, for the
+   paper's model (15x20) and the full 3D one (15x24).
+4. The simulator's real-time factor (``bench_sim.py``) with and without stereo rendering.
+5. Memory (measured first, before the other steps leave freed heap behind): a 10-minute 200 Hz
+   log (``bench_fusion.long_log``) through ``solero.fusion.run`` with ``output_every=20``; the
+   peak resident memory during the call (the kernel's high-water mark, reset before it), the peak
+   of Python's traced allocations, and the resident memory after each of three identical runs
+   (it should not grow).
+
+Prints a markdown table and writes it (``--out``, default ``benches/results/side_by_side.md``) and a
+JSON file of the same numbers beside it (``.json``), each atomically. Ratios are solero / reference
+(below 1: solero is faster). Benchmarks measure; nothing here asserts.
+
+Run: python3 benches/side_by_side.py [--repeat 3] [--quick] [--out PATH.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import gc
+import importlib.metadata
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import bench_fusion  # noqa: E402 (the benches directory is not a package)
+import bench_sim  # noqa: E402
+import bench_traction  # noqa: E402
+import bench_vision  # noqa: E402
+
+import solero  # noqa: E402
+from solero import fusion, vision  # noqa: E402
+from solero.reference import opencv_vme  # noqa: E402
+from solero.reference.filterpy_ekf import ReferenceEKF  # noqa: E402
+from solero.sim import Terrain, load_geometry  # noqa: E402
+
+SIZES = {
+    # cycles of the filters, waypoints of the rendered run, optimiser cycles (solero, scipy),
+    # simulated seconds without rendering, minutes of the memory log
+    "full": {
+        "fusion_cycles": 2000,
+        "vme_waypoints": bench_vision.WAYPOINTS,
+        "traction_cycles": 500,
+        "scipy_cycles": 40,
+        "sim_seconds": 10.0,
+        "memory_minutes": 10.0,
+    },
+    "quick": {
+        "fusion_cycles": 300,
+        "vme_waypoints": ((0.6, 0.0),),
+        "traction_cycles": 100,
+        "scipy_cycles": 10,
+        "sim_seconds": 2.0,
+        "memory_minutes": 1.0,
+    },
+}
+
+OUTPUT_EVERY = 20
+
+
+def machine() -> dict:
+    """The machine and the software the numbers were measured with."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    versions = {"python": platform.python_version()}
+    for dist in ("numpy", "scipy", "filterpy", "opencv-python-headless", "opencv-python", "mujoco"):
+        try:
+            versions[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    src = Path(solero.__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(src), "describe", "--always", "--dirty"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown"
+    return {
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "arch": platform.machine(),
+        "os": platform.platform(),
+        "versions": versions,
+        "solero": {"version": solero.__version__, "source": str(src), "commit": commit},
+        "load_average_start": list(os.getloadavg()),
+    }
+
+
+def memory_mb() -> dict[str, float]:
+    """Resident memory now (``VmRSS``) and its high-water mark (``VmHWM``), MB."""
+    out = {}
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(("VmRSS:", "VmHWM:")):
+                    key, value = line.split(":")
+                    out[key] = int(value.split()[0]) / 1024
+    except OSError:
+        pass
+    return out
+
+
+def reset_peak() -> bool:
+    """Resets the kernel's resident high-water mark of this process (Linux 4.0+)."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def bench_eif(cycles: int, repeat: int) -> dict:
+    r = bench_fusion.readings(cycles, 100.0)
+    x0, P0 = fusion.initial_state()
+    eif = bench_fusion.per_cycle(lambda: fusion.RoverFilter(0.0, x0, P0), r, cycles, repeat)
+    ekf = bench_fusion.per_cycle(lambda: ReferenceEKF(0.0, x0, P0), r, cycles, repeat)
+    a, b = fusion.RoverFilter(0.0, x0, P0), ReferenceEKF(0.0, x0, P0)
+    for k in range(cycles):
+        bench_fusion.one_filter(a, r, k)
+        bench_fusion.one_filter(b, r, k)
+    return {
+        "solero_s": eif,
+        "reference_s": ekf,
+        "ratio": eif / ekf,
+        "cycles": cycles,
+        "max_abs_state_difference": float(np.max(np.abs(a.x - b.x))),
+        "max_rel_variance_difference": float(np.max(np.abs(np.diag(a.P) / np.diag(b.P) - 1.0))),
+    }
+
+
+def bench_vme(waypoints, repeat: int) -> dict:
+    log = bench_vision.render(waypoints)
+    cam, cams, true_steps, path_length = bench_vision.truth(log)
+    rows = {}
+    for name, make in (
+        ("solero", lambda: vision.StereoVME(cam)),
+        ("reference", lambda: opencv_vme.OpenCVStereoVO(cam)),
+    ):
+        med, est = bench_vision.timed(make, log.stereo, repeat)
+        drift, step_err, failed = bench_vision.score(est, cams, true_steps, path_length)
+        rows[name] = {"s": med, "drift_percent": drift, "median_step_error_m": step_err, "failed": failed}
+    return {
+        "solero_s": rows["solero"]["s"],
+        "reference_s": rows["reference"]["s"],
+        "ratio": rows["solero"]["s"] / rows["reference"]["s"],
+        "pairs": int(log.stereo.n),
+        "size": f"{cam.width}x{cam.height}",
+        "path_m": float(path_length),
+        "solero": rows["solero"],
+        "reference": rows["reference"],
+    }
+
+
+def bench_torque(cycles: int, scipy_cycles: int) -> dict:
+    geom = load_geometry()
+    seq = bench_traction.states(cycles)
+    out = {}
+    for variant in ("paper", "full3d"):
+        m = bench_traction.measure(geom, seq, variant, scipy_cycles)
+        m["ratio"] = m["solero_s"] / m["scipy_s"]
+        m["cycles"] = cycles
+        out[variant] = m
+    return out
+
+
+def bench_simulator(seconds: float, repeat: int) -> dict:
+    out = {}
+    terrains = {"flat": Terrain.flat(0.8), "rocks (3 cm cells)": Terrain.rocks(seed=1, size=6.0)}
+    for name, terrain in terrains.items():
+        plain = [bench_sim.rtf(terrain, seconds, False) for _ in range(repeat)]
+        stereo = [bench_sim.rtf(terrain, seconds / 2, True) for _ in range(repeat)]
+        a, b = statistics.median(plain), statistics.median(stereo)
+        out[name] = {"rtf_no_rendering": a, "rtf_stereo_2hz": b, "ratio": b / a, "seconds": seconds}
+    return out
+
+
+def bench_memory(minutes: float, runs: int = 3) -> dict:
+    log, odo = bench_fusion.long_log(minutes)
+    sensors = ("imu", "inclinometer", "odometry")
+    rows = []
+    for _ in range(runs):
+        gc.collect()
+        hwm_reset = reset_peak()
+        before = memory_mb()
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        res = fusion.run(log, sensors, odometry=odo, output_every=OUTPUT_EVERY)
+        wall = time.perf_counter() - t0
+        traced_peak = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
+        peak = memory_mb()
+        outputs, updates = len(res.trajectory), len(res.diagnostics["t"])
+        del res
+        gc.collect()
+        after = memory_mb()
+        rows.append(
+            {
+                "wall_s": wall,
+                "rss_before_mb": before.get("VmRSS"),
+                "peak_rss_mb": peak.get("VmHWM") if hwm_reset else None,
+                "rss_after_mb": after.get("VmRSS"),
+                "traced_peak_mb": traced_peak,
+            }
+        )
+    return {
+        "minutes": minutes,
+        "imu_samples": len(log.imu.t),
+        "updates": updates,
+        "outputs": outputs,
+        "output_every": OUTPUT_EVERY,
+        "runs": rows,
+        "wall_s": statistics.median(r["wall_s"] for r in rows),
+        "rss_growth_mb": (
+            rows[-1]["rss_after_mb"] - rows[0]["rss_after_mb"] if rows[0]["rss_after_mb"] is not None else None
+        ),
+    }
+
+
+def fmt_time(s: float) -> str:
+    if s < 1e-3:
+        return f"{s * 1e6:.1f} µs"
+    if s < 1.0:
+        return f"{s * 1e3:.2f} ms"
+    return f"{s:.2f} s"
+
+
+def fmt_mb(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.0f} MB"
+
+
+def markdown(res: dict) -> str:
+    m = res["machine"]
+    v = m["versions"]
+    lines = [
+        f"Side by side, {m['date']}, {'quick' if res['quick'] else 'full'} sizes, median of {res['repeat']} passes.",
+        "",
+        f"Machine: {m['cpu']}, {m['cores']} cores ({m['arch']}), load average {m['load_average_start'][0]:.1f} at the "
+        f"start and {m['load_average_end'][0]:.1f} at the end; Python {v['python']}, "
+        + ", ".join(f"{k} {x}" for k, x in v.items() if k != "python")
+        + f"; solero {m['solero']['version']} ({m['solero']['commit']}).",
+        "",
+        "| case | solero | reference | solero / reference | notes |",
+        "|---|---|---|---|---|",
+    ]
+    e = res["eif"]
+    lines.append(
+        f"| EIF cycle (predict + IMU + odometry update), from Python | {fmt_time(e['solero_s'])} | "
+        f"{fmt_time(e['reference_s'])} (filterpy EKF) | {e['ratio']:.3f} | {e['cycles']} cycles at 100 Hz; states "
+        f"apart by {e['max_abs_state_difference']:.1e} at the end, variances by {e['max_rel_variance_difference']:.1e} (rel.) |"
+    )
+    w = res["vme"]
+    s, r = w["solero"], w["reference"]
+    lines.append(
+        f"| VME per pair, {w['pairs']} pairs {w['size']} | {fmt_time(w['solero_s'])} | {fmt_time(w['reference_s'])} "
+        f"(OpenCV ORB + PnP RANSAC) | {w['ratio']:.3f} | {w['path_m']:.2f} m; drift {s['drift_percent']:.3f} % vs "
+        f"{r['drift_percent']:.3f} %, median step error {s['median_step_error_m'] * 1e3:.2f} vs "
+        f"{r['median_step_error_m'] * 1e3:.2f} mm, failed {s['failed']} vs {r['failed']} |"
+    )
+    for variant, label in (("paper", "paper (15x20)"), ("full3d", "full3d (15x24)")):
+        t = res["torque"][variant]
+        lines.append(
+            f"| torque optimiser per cycle, {label}, warm | {fmt_time(t['solero_s'])} (Rust inside "
+            f"{fmt_time(t['solero_inner_s'])}) | {fmt_time(t['scipy_s'])} (scipy HiGHS bisection) | {t['ratio']:.4f} | "
+            f"{t['cycles']} / {t['scipy_cycles']} cycles; {t['lp_mean']:.2f} LPs per cycle; optimum within "
+            f"{t['max_ratio_difference']:.1e} |"
+        )
+    lines += [
+        "",
+        "| simulator, real-time factor | no rendering | stereo 2 Hz | rendered / not |",
+        "|---|---|---|---|",
+    ]
+    for name, x in res["simulator"].items():
+        lines.append(f"| {name} | {x['rtf_no_rendering']:.1f}x | {x['rtf_stereo_2hz']:.1f}x | {x['ratio']:.2f} |")
+    mem = res["memory"]
+    lines += [
+        "",
+        f"Memory: {mem['minutes']:g} min at 200 Hz ({mem['imu_samples']} IMU samples, {mem['updates']} updates, "
+        f"{mem['outputs']} outputs) through `fusion.run(output_every={mem['output_every']})`, "
+        f"{len(mem['runs'])} identical runs; median {fmt_time(mem['wall_s'])} per run.",
+        "",
+        "| run | time | RSS before | peak RSS during | peak - before | RSS after | peak traced (Python) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for k, x in enumerate(mem["runs"], 1):
+        rise = None if x["peak_rss_mb"] is None else x["peak_rss_mb"] - x["rss_before_mb"]
+        lines.append(
+            f"| {k} | {fmt_time(x['wall_s'])} | {fmt_mb(x['rss_before_mb'])} | {fmt_mb(x['peak_rss_mb'])} | "
+            f"{'n/a' if rise is None else f'+{rise:.0f} MB'} | {fmt_mb(x['rss_after_mb'])} | {x['traced_peak_mb']:.0f} MB |"
+        )
+    growth = mem["rss_growth_mb"]
+    lines += ["", f"RSS after the last run minus after the first: {'n/a' if growth is None else f'{growth:+.1f} MB'}."]
+    return "\n".join(lines) + "\n"
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Writes `text` to `path` through a temporary file in the same directory and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="passes of each timing (median)")
+    ap.add_argument("--quick", action="store_true", help="small inputs (a smoke run; the numbers are noisier)")
+    ap.add_argument(
+        "--out", type=Path, default=HERE / "results" / "side_by_side.md", help="markdown file (the JSON goes beside it)"
+    )
+    args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error(f"--repeat: expected 1 or more, got {args.repeat}")
+    size = SIZES["quick" if args.quick else "full"]
+    res = {"quick": args.quick, "repeat": args.repeat, "sizes": size, "machine": machine()}
+    steps = (
+        # memory first: later steps leave freed heap behind that the batch would reuse unseen
+        ("memory", lambda: bench_memory(size["memory_minutes"])),
+        ("eif", lambda: bench_eif(size["fusion_cycles"], args.repeat)),
+        ("vme", lambda: bench_vme(size["vme_waypoints"], args.repeat)),
+        ("torque", lambda: bench_torque(size["traction_cycles"], size["scipy_cycles"])),
+        ("simulator", lambda: bench_simulator(size["sim_seconds"], args.repeat)),
+    )
+    for name, step in steps:
+        t0 = time.perf_counter()
+        res[name] = step()
+        print(f"[{name} done in {time.perf_counter() - t0:.0f} s]", file=sys.stderr)
+    res["machine"]["load_average_end"] = list(os.getloadavg())
+    text = markdown(res)
+    print(text)
+    out = args.out
+    write_atomic(out, text)
+    write_atomic(out.with_suffix(".json"), json.dumps(res, indent=2) + "\n")
+    print(f"wrote {out} and {out.with_suffix('.json')}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
