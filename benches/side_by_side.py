@@ -26,6 +26,7 @@ Run: python3 benches/side_by_side.py [--repeat 3] [--quick] [--out PATH.md]
 from __future__ import annotations
 
 import argparse
+import ctypes
 import datetime
 import gc
 import importlib.metadata
@@ -137,6 +138,15 @@ def reset_peak() -> bool:
         return False
 
 
+def trim_heap() -> bool:
+    """Returns the C heap's free memory to the system (glibc ``malloc_trim``), so that the resident
+    memory after a run counts what is still allocated rather than what the allocator keeps."""
+    try:
+        return bool(ctypes.CDLL("libc.so.6").malloc_trim(0) >= 0)
+    except (OSError, AttributeError):
+        return False
+
+
 def bench_eif(cycles: int, repeat: int) -> dict:
     r = bench_fusion.readings(cycles, 100.0)
     x0, P0 = fusion.initial_state()
@@ -221,15 +231,22 @@ def bench_memory(minutes: float, runs: int = 3) -> dict:
         del res
         gc.collect()
         after = memory_mb()
+        trimmed = memory_mb() if trim_heap() else {}
         rows.append(
             {
                 "wall_s": wall,
                 "rss_before_mb": before.get("VmRSS"),
                 "peak_rss_mb": peak.get("VmHWM") if hwm_reset else None,
                 "rss_after_mb": after.get("VmRSS"),
+                "rss_after_trim_mb": trimmed.get("VmRSS"),
                 "traced_peak_mb": traced_peak,
             }
         )
+
+    def growth(key: str) -> float | None:
+        first, last = rows[0][key], rows[-1][key]
+        return None if first is None or last is None else last - first
+
     return {
         "minutes": minutes,
         "imu_samples": len(log.imu.t),
@@ -238,9 +255,8 @@ def bench_memory(minutes: float, runs: int = 3) -> dict:
         "output_every": OUTPUT_EVERY,
         "runs": rows,
         "wall_s": statistics.median(r["wall_s"] for r in rows),
-        "rss_growth_mb": (
-            rows[-1]["rss_after_mb"] - rows[0]["rss_after_mb"] if rows[0]["rss_after_mb"] is not None else None
-        ),
+        "rss_growth_mb": growth("rss_after_mb"),
+        "rss_growth_trim_mb": growth("rss_after_trim_mb"),
     }
 
 
@@ -306,17 +322,24 @@ def markdown(res: dict) -> str:
         f"{mem['outputs']} outputs) through `fusion.run(output_every={mem['output_every']})`, "
         f"{len(mem['runs'])} identical runs; median {fmt_time(mem['wall_s'])} per run.",
         "",
-        "| run | time | RSS before | peak RSS during | peak - before | RSS after | peak traced (Python) |",
-        "|---|---|---|---|---|---|---|",
+        "| run | time | RSS before | peak RSS during | peak - before | RSS after | RSS after malloc_trim | peak traced (Python) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for k, x in enumerate(mem["runs"], 1):
         rise = None if x["peak_rss_mb"] is None else x["peak_rss_mb"] - x["rss_before_mb"]
         lines.append(
             f"| {k} | {fmt_time(x['wall_s'])} | {fmt_mb(x['rss_before_mb'])} | {fmt_mb(x['peak_rss_mb'])} | "
-            f"{'n/a' if rise is None else f'+{rise:.0f} MB'} | {fmt_mb(x['rss_after_mb'])} | {x['traced_peak_mb']:.0f} MB |"
+            f"{'n/a' if rise is None else f'+{rise:.0f} MB'} | {fmt_mb(x['rss_after_mb'])} | {fmt_mb(x['rss_after_trim_mb'])} | {x['traced_peak_mb']:.0f} MB |"
         )
-    growth = mem["rss_growth_mb"]
-    lines += ["", f"RSS after the last run minus after the first: {'n/a' if growth is None else f'{growth:+.1f} MB'}."]
+
+    def mb(v: float | None) -> str:
+        return "n/a" if v is None else f"{v:+.1f} MB"
+
+    lines += [
+        "",
+        f"RSS after the last run minus after the first: {mb(mem['rss_growth_mb'])} "
+        f"({mb(mem['rss_growth_trim_mb'])} after malloc_trim).",
+    ]
     return "\n".join(lines) + "\n"
 
 
