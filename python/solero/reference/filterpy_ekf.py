@@ -113,6 +113,7 @@ class ReferenceEKF:
     def __init__(self, t0: float, x0: np.ndarray, P0: np.ndarray, params: _core.FilterParams | None = None) -> None:
         self.p = (params or _core.FilterParams()).to_dict()
         self.lever = np.array([self.p["lever_arm_x"], self.p["lever_arm_y"], self.p["lever_arm_z"]])
+        self.means = {b: np.array([self.p[f"{b}_mean_{c}"] for c in "xyz"]) for b in ("gyro_bias", "accel_bias")}
         self.ekf = _EKF(dim_x=N, dim_z=3)
         self.ekf.x = np.array(x0, dtype=float).reshape(N, 1)
         self.ekf.P = np.array(P0, dtype=float)
@@ -158,7 +159,6 @@ class ReferenceEKF:
         xn[ATT + 2] = _wrap(xn[ATT + 2])
         F[ATT : ATT + 3, ATT : ATT + 3] = np.eye(3) + euler_rates_jacobian(att, w) * dt
         F[ATT : ATT + 3, W : W + 3] = e * dt
-        means = {name: np.array([p[f"{name}_mean_{c}"] for c in "xyz"]) for name in ("gyro_bias", "accel_bias")}
         for start, n, name in (
             (W, 3, "rate"),
             (A, 3, "acceleration"),
@@ -168,7 +168,7 @@ class ReferenceEKF:
             (SOX, 2, "odometry_scale"),
         ):
             phi, q = self._gm(name, dt)
-            mean = means.get(name, np.zeros(3))
+            mean = self.means.get(name, np.zeros(3))
             for i in range(start, start + n):
                 xn[i] = mean[i - start] + phi * (x[i] - mean[i - start])
                 F[i, i] = phi

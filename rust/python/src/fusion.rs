@@ -51,17 +51,14 @@ impl PyInformationFilter {
     /// The mean `(n,)`.
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_py(py, self.inner.x().iter().copied().collect())
+        mean_to_py(py, &self.inner)
     }
 
     /// The covariance `(n, n)`.
     #[getter]
     #[allow(non_snake_case)]
     fn P<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(dmatrix_to_py(
-            py,
-            &self.inner.covariance().or_input_error(py)?,
-        ))
+        covariance_to_py(py, &self.inner)
     }
 
     /// The information matrix `(n, n)`.
@@ -74,10 +71,7 @@ impl PyInformationFilter {
     /// The information vector `(n,)`.
     #[getter]
     fn y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_py(
-            py,
-            self.inner.information_vector().iter().copied().collect(),
-        )
+        information_vector_to_py(py, &self.inner)
     }
 
     /// Prediction to `x_pred` `(n,)` with Jacobian `F` `(n, n)` and process noise `Q` `(n, n)`.
@@ -116,6 +110,24 @@ impl PyInformationFilter {
         let rep = self.inner.update(&model, &zz, gate).or_input_error(py)?;
         report_to_py(py, &rep)
     }
+}
+
+fn mean_to_py<'py>(py: Python<'py>, f: &InformationFilter) -> Bound<'py, PyArray1<f64>> {
+    vector_to_py(py, f.x().iter().copied().collect())
+}
+
+fn covariance_to_py<'py>(
+    py: Python<'py>,
+    f: &InformationFilter,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    Ok(dmatrix_to_py(py, &f.covariance().or_input_error(py)?))
+}
+
+fn information_vector_to_py<'py>(
+    py: Python<'py>,
+    f: &InformationFilter,
+) -> Bound<'py, PyArray1<f64>> {
+    vector_to_py(py, f.information_vector().iter().copied().collect())
 }
 
 /// The generic update's arguments: `z`, and the model the caller evaluated at the mean.
@@ -394,17 +406,14 @@ impl PyRoverFilter {
     /// The mean `(30,)`.
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_py(py, self.inner.x().iter().copied().collect())
+        mean_to_py(py, self.inner.filter())
     }
 
     /// The covariance `(30, 30)`.
     #[getter]
     #[allow(non_snake_case)]
     fn P<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(dmatrix_to_py(
-            py,
-            &self.inner.filter().covariance().or_input_error(py)?,
-        ))
+        covariance_to_py(py, self.inner.filter())
     }
 
     /// The information matrix `(30, 30)`.
@@ -417,15 +426,7 @@ impl PyRoverFilter {
     /// The information vector `(30,)`.
     #[getter]
     fn y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_py(
-            py,
-            self.inner
-                .filter()
-                .information_vector()
-                .iter()
-                .copied()
-                .collect(),
-        )
+        information_vector_to_py(py, self.inner.filter())
     }
 
     /// The time of the image whose pose the clone holds (None before the first image).
