@@ -586,18 +586,25 @@ def run(
     world_from_cam = start if frame == "camera" else start @ body_from_cam
     stereo = log.stereo
     vme = StereoVME(cam, params)
-    estimates, poses, held = [], [], []
-    last = np.eye(4)
-    for k in range(stereo.n):
-        e = vme.process(float(stereo.t[k]), stereo.left[k], stereo.right[k])
-        estimates.append(e)
+    estimates = [vme.process(float(stereo.t[k]), stereo.left[k], stereo.right[k]) for k in range(stereo.n)]
+    traj, held = _chain(stereo.t, estimates, world_from_cam, body_from_cam, frame, f"stereo VME ({frame})")
+    return VmeRun(traj, estimates, held)
+
+
+def _chain(
+    t: np.ndarray, estimates: list, world_from_cam: np.ndarray, body_from_cam: np.ndarray, frame: str, name: str
+) -> tuple[Trajectory, list[int]]:
+    """Chains the motions of ``estimates`` (objects with ``ok`` and ``matrix``, one per frame) from
+    ``world_from_cam`` at the first frame; where a frame has no motion the last one is held (those
+    frames are returned). The trajectory is of the ``frame`` (``"body"`` or ``"camera"``)."""
+    cam_from_body = np.linalg.inv(body_from_cam)
+    mats, held, last = [], [], np.eye(4)
+    for k, e in enumerate(estimates):
         if k > 0:
             if e.ok:
                 last = e.matrix
             else:
                 held.append(k)
             world_from_cam = world_from_cam @ last
-        out = world_from_cam @ np.linalg.inv(body_from_cam) if frame == "body" else world_from_cam
-        poses.append(_pose_from_matrix(out))
-    traj = Trajectory(stereo.t, np.array(poses), name=f"stereo VME ({frame})")
-    return VmeRun(traj, estimates, held)
+        mats.append(world_from_cam @ cam_from_body if frame == "body" else world_from_cam)
+    return Trajectory.from_matrices(t, np.array(mats), name=name), held

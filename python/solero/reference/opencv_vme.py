@@ -18,8 +18,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..log import SensorLog
-from ..trajectory import Trajectory
-from ..vision import StereoCamera, _matrix_from_pose, _pair, _pose_from_matrix
+from ..vision import StereoCamera, _chain, _matrix_from_pose, _pair
 
 __all__ = ["OpenCVEstimate", "OpenCVStereoVO", "run"]
 
@@ -122,14 +121,6 @@ def run(log: SensorLog, *, camera: StereoCamera | None = None, frame: str = "bod
     world_from_cam = start @ body_from_cam
     vo = OpenCVStereoVO(cam, **kwargs)  # type: ignore[arg-type]
     s = log.stereo
-    poses, estimates, last = [], [], np.eye(4)
-    for k in range(s.n):
-        e = vo.process(float(s.t[k]), s.left[k], s.right[k])
-        estimates.append(e)
-        if k > 0:
-            if e.ok:
-                last = e.matrix
-            world_from_cam = world_from_cam @ last
-        out = world_from_cam @ np.linalg.inv(body_from_cam) if frame == "body" else world_from_cam
-        poses.append(_pose_from_matrix(out))
-    return Trajectory(s.t, np.array(poses), name=f"OpenCV ORB+PnP ({frame})"), estimates
+    estimates = [vo.process(float(s.t[k]), s.left[k], s.right[k]) for k in range(s.n)]
+    traj, _ = _chain(s.t, estimates, world_from_cam, body_from_cam, frame, f"OpenCV ORB+PnP ({frame})")
+    return traj, estimates

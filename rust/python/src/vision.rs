@@ -2,46 +2,20 @@
 //! matching of one pair. Images are read in place (read-only numpy views, no copy) with the GIL
 //! released; settings come as a dict whose defaults live in the core (`VME_DEFAULT_PARAMS`).
 
-use crate::arrays::{dmatrix_to_py, image_u8, rows, rows_to_py, vector_to_py};
+use crate::arrays::{dmatrix_to_py, image_u8, matrices_to_py, rows, rows_to_py, vector_to_py};
 use crate::errors::{input_error, IntoPyResult};
-use nalgebra::DMatrix;
-use numpy::ndarray::Array3;
+use nalgebra::{DMatrix, Matrix3};
 use numpy::{IntoPyArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use solero_core::vision::{
     camera::StereoCamera, features::detect, motion::estimate_motion as core_estimate_motion,
-    stereo::match_corners, stereo::Prepared, GrayImage, MotionEstimate, StereoVme, VmeParams,
+    stereo::match_corners, stereo::triangulate_all, stereo::Prepared, GrayImage, MotionEstimate,
+    StereoVme, VmeParams,
 };
 
 /// One stereo point: left pixel, observation, triangulated point, its covariance.
-type Found = ([f64; 2], [f64; 3], [f64; 3], [[f64; 3]; 3]);
-
-const KEYS: &[&str] = &[
-    "harris_k",
-    "harris_window_radius",
-    "harris_threshold",
-    "cell_px",
-    "per_cell",
-    "border",
-    "patch_radius",
-    "max_disparity",
-    "min_disparity",
-    "stereo_min_zncc",
-    "min_patch_std",
-    "search_radius_px",
-    "track_min_zncc",
-    "initial_search_radius_px",
-    "pixel_sigma",
-    "inlier_threshold_sigma",
-    "ransac_iterations",
-    "ransac_confidence",
-    "min_points",
-    "refine_iterations",
-    "seed",
-    "min_tracked3",
-    "unreliable_inflation",
-];
+type Found = ([f64; 2], [f64; 3], [f64; 3], Matrix3<f64>);
 
 fn float(v: &Bound<'_, PyAny>, key: &str) -> PyResult<f64> {
     v.extract::<f64>()
@@ -97,13 +71,18 @@ fn params_from(py: Python<'_>, d: Option<&Bound<'_, PyDict>>) -> PyResult<VmePar
                 "min_tracked3" => p.min_tracked3 = count(&v, &key)?,
                 "unreliable_inflation" => p.unreliable_inflation = float(&v, &key)?,
                 other => {
+                    let known: Vec<String> = vme_default_params(py)?
+                        .keys()
+                        .iter()
+                        .map(|k| k.to_string())
+                        .collect();
                     return Err(input_error(
                         py,
                         format!(
                             "params: unknown setting {other:?}; known: {}",
-                            KEYS.join(", ")
+                            known.join(", ")
                         ),
-                    ))
+                    ));
                 }
             }
         }
@@ -330,22 +309,14 @@ pub fn stereo_match<'py>(
     let (n_features, found) = py.detach(|| {
         let corners = detect(&li, &p.detector);
         let m = match_corners(&Prepared::new(li), &Prepared::new(ri), &corners, &p.stereo);
-        let found: Vec<Found> = m
+        let obs: Vec<[f64; 3]> = m.iter().flatten().copied().collect();
+        let points = triangulate_all(&cam, &obs, p.motion.pixel_sigma, p.stereo.min_disparity);
+        let found: Vec<Found> = obs
             .iter()
-            .flatten()
-            .filter_map(|o| {
-                let x = cam.triangulate(o, p.stereo.min_disparity)?;
-                let c = cam.point_covariance(o, p.motion.pixel_sigma)?;
-                Some((
-                    [o[0], o[2]],
-                    *o,
-                    [x.x, x.y, x.z],
-                    [
-                        [c[(0, 0)], c[(0, 1)], c[(0, 2)]],
-                        [c[(1, 0)], c[(1, 1)], c[(1, 2)]],
-                        [c[(2, 0)], c[(2, 1)], c[(2, 2)]],
-                    ],
-                ))
+            .zip(points)
+            .filter_map(|(o, pc)| {
+                let (x, c) = pc?;
+                Some(([o[0], o[2]], *o, [x.x, x.y, x.z], c))
             })
             .collect();
         (corners.len(), found)
@@ -354,18 +325,11 @@ pub fn stereo_match<'py>(
     let px: Vec<[f64; 2]> = found.iter().map(|f| f.0).collect();
     let ob: Vec<[f64; 3]> = found.iter().map(|f| f.1).collect();
     let pt: Vec<[f64; 3]> = found.iter().map(|f| f.2).collect();
-    let mut cov = Array3::<f64>::zeros((found.len(), 3, 3));
-    for (k, f) in found.iter().enumerate() {
-        for i in 0..3 {
-            for j in 0..3 {
-                cov[[k, i, j]] = f.3[i][j];
-            }
-        }
-    }
+    let cov: Vec<Matrix3<f64>> = found.iter().map(|f| f.3).collect();
     d.set_item("pixels", rows_to_py(py, &px))?;
     d.set_item("obs", rows_to_py(py, &ob))?;
     d.set_item("points", rows_to_py(py, &pt))?;
-    d.set_item("covariances", cov.into_pyarray(py))?;
+    d.set_item("covariances", matrices_to_py(py, &cov))?;
     d.set_item("n_features", n_features)?;
     Ok(d)
 }

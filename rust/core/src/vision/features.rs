@@ -7,7 +7,7 @@
 //! of its 3x3 neighbourhood; each grid cell keeps its strongest corners, so that texture-rich
 //! regions do not take every feature.
 
-use super::{check_param, GrayImage, VisionError};
+use super::{check_param, parabola_offset, GrayImage, VisionError};
 
 /// Settings of the detector.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -196,16 +196,8 @@ pub fn detect(img: &GrayImage<'_>, p: &DetectorParams) -> Vec<Corner> {
         for &(s, x, y) in cell.iter().take(p.per_cell) {
             let at = |xx: usize, yy: usize| resp[yy * w + xx] as f64;
             let c = s as f64;
-            let off = |m: f64, pl: f64| {
-                let den = m - 2.0 * c + pl;
-                if den < 0.0 {
-                    (0.5 * (m - pl) / den).clamp(-0.5, 0.5)
-                } else {
-                    0.0
-                }
-            };
-            let du = off(at(x - 1, y), at(x + 1, y));
-            let dv = off(at(x, y - 1), at(x, y + 1));
+            let du = parabola_offset(at(x - 1, y), c, at(x + 1, y));
+            let dv = parabola_offset(at(x, y - 1), c, at(x, y + 1));
             out.push(Corner {
                 x,
                 y,

@@ -59,6 +59,17 @@ pub enum VisionError {
     TimeNotIncreasing { previous: f64, got: f64 },
 }
 
+/// The sub-pixel offset of a peak at the middle of three samples `(minus, centre, plus)`: the
+/// vertex of the parabola through them, within half a sample (0 where they are not a peak).
+pub(crate) fn parabola_offset(minus: f64, centre: f64, plus: f64) -> f64 {
+    let den = minus - 2.0 * centre + plus;
+    if den < 0.0 {
+        (0.5 * (minus - plus) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    }
+}
+
 pub(crate) fn check_param(
     ok: bool,
     name: &str,

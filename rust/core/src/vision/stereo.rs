@@ -8,7 +8,7 @@
 use super::camera::StereoCamera;
 use super::features::Corner;
 use super::image::Integral;
-use super::{check_param, GrayImage, VisionError};
+use super::{check_param, parabola_offset, GrayImage, VisionError};
 use nalgebra::{Matrix3, Vector3};
 
 /// Settings of the stereo matcher.
@@ -62,7 +62,7 @@ impl StereoParams {
         )?;
         check_param(
             self.min_zncc.is_finite() && self.min_zncc > -1.0 && self.min_zncc < 1.0,
-            "min_zncc",
+            "stereo_min_zncc",
             "a correlation in (-1, 1)",
             self.min_zncc,
         )?;
@@ -91,7 +91,7 @@ impl<'a> Prepared<'a> {
 
 /// Sum, sum of squares and count of the `(2r+1)²` patch centred on `(x, y)` (inside the image).
 #[inline]
-fn stats(p: &Prepared<'_>, x: usize, y: usize, r: usize) -> (i64, i64) {
+pub(crate) fn stats(p: &Prepared<'_>, x: usize, y: usize, r: usize) -> (i64, i64) {
     p.integral.box_stats(x - r, y - r, x + r + 1, y + r + 1)
 }
 
@@ -243,14 +243,7 @@ pub fn match_corners(
             if d_back.abs_diff(d) > 1 {
                 return None;
             }
-            let (cm, c0, cp) = (costs[d - 1], costs[d], costs[d + 1]);
-            let den = cm - 2.0 * c0 + cp;
-            let delta = if den < 0.0 {
-                (0.5 * (cm - cp) / den).clamp(-0.5, 0.5)
-            } else {
-                0.0
-            };
-            let disparity = d as f64 + delta;
+            let disparity = d as f64 + parabola_offset(costs[d - 1], costs[d], costs[d + 1]);
             if disparity < p.min_disparity {
                 return None;
             }

@@ -4,7 +4,7 @@
 //! predicted position (from the last motion, or where it was), by ZNCC of the patches; a pair is
 //! kept when each is the other's best candidate (mutual consistency) and the correlation is high.
 
-use super::stereo::{textured, zncc, Prepared};
+use super::stereo::{stats, textured, zncc, Prepared};
 use super::{check_param, VisionError};
 
 /// Settings of the temporal matcher.
@@ -87,9 +87,7 @@ pub fn match_frames(
         if !inside(x, y) || !pu.is_finite() || !pv.is_finite() {
             continue;
         }
-        let sa = prev_img
-            .integral
-            .box_stats(x - r, y - r, x + r + 1, y + r + 1);
+        let sa = stats(prev_img, x, y, r);
         if !textured(sa, r, 1.0) {
             continue;
         }

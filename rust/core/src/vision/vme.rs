@@ -291,22 +291,25 @@ impl StereoVme {
         };
         let dt = t - prev.t;
         let predict = |last: Option<(Matrix3<f64>, Vector3<f64>, f64)>| -> Vec<(f64, f64)> {
+            // Constant velocity: the last motion scaled to this interval (once, not per point).
+            let scaled = last.map(|(r, tr, dt_last)| {
+                let s = (dt / dt_last).clamp(0.0, 3.0);
+                let phi = so3_log(&UnitQuaternion::from_matrix(&r)) * s;
+                let rs = so3_exp(&phi).to_rotation_matrix().into_inner();
+                (rs.transpose(), tr * s)
+            });
             prev.obs
                 .iter()
                 .zip(&prev.corners)
                 .map(|(o, &(x, y))| {
                     let fallback = (x as f64, y as f64);
-                    let Some((r, tr, dt_last)) = last else {
+                    let Some((rt, ts)) = scaled else {
                         return fallback;
                     };
-                    // Constant velocity: the last motion scaled to this interval.
-                    let s = (dt / dt_last).clamp(0.0, 3.0);
-                    let phi = so3_log(&UnitQuaternion::from_matrix(&r)) * s;
-                    let rs = so3_exp(&phi).to_rotation_matrix().into_inner();
                     let Some(p) = cam.triangulate(o, pr.stereo.min_disparity) else {
                         return fallback;
                     };
-                    match cam.project(&(rs.transpose() * (p - tr * s))) {
+                    match cam.project(&(rt * (p - ts))) {
                         Some(q) => (q[0], q[2]),
                         None => fallback,
                     }
@@ -363,27 +366,20 @@ impl StereoVme {
             }
         }
         let three_images = prev.index >= 1;
-        let mut e = if three_images {
-            MotionEstimate::judge(
-                &m,
-                prev.t,
-                t,
-                n3,
-                "points tracked across three images",
-                pr.min_tracked3,
-                pr.unreliable_inflation,
-            )
+        let (count, what) = if three_images {
+            (n3, "points tracked across three images")
         } else {
-            MotionEstimate::judge(
-                &m,
-                prev.t,
-                t,
-                m.n_inliers,
-                "inliers (first motion: no third image yet)",
-                pr.min_tracked3,
-                pr.unreliable_inflation,
-            )
+            (m.n_inliers, "inliers (first motion: no third image yet)")
         };
+        let mut e = MotionEstimate::judge(
+            &m,
+            prev.t,
+            t,
+            count,
+            what,
+            pr.min_tracked3,
+            pr.unreliable_inflation,
+        );
         if !m.ok {
             e.reason = if n_features == 0 {
                 "no interest points in the left image (black or textureless?)".into()
