@@ -15,7 +15,7 @@ import itertools
 import json
 import math
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -70,7 +70,7 @@ def grid(
     Raises:
         InputError: an empty axis, an unknown terrain or controller, a bad friction, seed or distance.
     """
-    from .experiments.traction import surface
+    from .experiments.traction import check_surface
 
     for name, axis in (
         ("terrains", terrains),
@@ -81,7 +81,7 @@ def grid(
         if len(axis) == 0:
             raise InputError(f"{name}: expected at least one value")
     for t in terrains:
-        surface(t, 0.8)  # raises for an unknown terrain
+        check_surface(t)
     for c in controllers:
         if c not in CONTROLLERS:
             raise InputError(f"controllers: expected names from {CONTROLLERS}, got {c!r}")
@@ -153,31 +153,28 @@ def run_sweep(
     skipped = [c.key for c in cells if c not in todo]
     ran: list[str] = []
     total = len(todo)
+
+    def finished(c: Cell, result: dict) -> None:
+        _save(out, c, result)
+        ran.append(c.key)
+        if progress:
+            progress(len(ran), total, c)
+
     if todo:
         if scheduler is None:
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 futures = {pool.submit(runner, c): c for c in todo}
-                pending = set(futures)
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for f in finished:
-                        c = futures[f]
-                        _save(out, c, f.result())
-                        ran.append(c.key)
-                        if progress:
-                            progress(len(ran), total, c)
+                for f in as_completed(futures):
+                    finished(futures[f], f.result())
         else:
-            from distributed import Client, as_completed
+            from distributed import Client
+            from distributed import as_completed as dask_completed
 
             client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
             try:
                 futures = {client.submit(runner, c, pure=False): c for c in todo}
-                for f in as_completed(list(futures)):
-                    c = futures[f]
-                    _save(out, c, f.result())
-                    ran.append(c.key)
-                    if progress:
-                        progress(len(ran), total, c)
+                for f in dask_completed(list(futures)):
+                    finished(futures[f], f.result())
             finally:
                 if not isinstance(scheduler, Client):
                     client.close()

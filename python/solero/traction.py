@@ -161,17 +161,14 @@ def _model_parts(path: str | None) -> tuple[PartMasses, np.ndarray, np.ndarray]:
     """Masses and the fork spring's torque table from a MuJoCo model (cached per path)."""
     import mujoco
 
-    from .sim.geometry import geometry_from_model
+    from .sim.geometry import _id, geometry_from_model
     from .sim.model import MODEL_PATH
 
     model = mujoco.MjModel.from_xml_path(str(path or MODEL_PATH))
     geometry = geometry_from_model(model)
 
     def body_mass(name: str) -> float:
-        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-        if i < 0:
-            raise InputError(f"model: expected a body named {name!r}")
-        return float(model.body_mass[i])
+        return float(model.body_mass[_id(model, mujoco.mjtObj.mjOBJ_BODY, name)])
 
     masses = PartMasses(
         total_kg=geometry.mass_kg,
@@ -190,13 +187,12 @@ def _spring_table(model) -> tuple[np.ndarray, np.ndarray]:
     centre (``PartMasses.fork_kg``, which the model adds back with the attitude)."""
     import mujoco
 
+    from .sim.geometry import _id
+
     data = mujoco.MjData(model)
 
     def ident(kind: mujoco.mjtObj, name: str) -> int:
-        i = mujoco.mj_name2id(model, kind, name)
-        if i < 0:
-            raise InputError(f"model: expected a {kind.name.removeprefix('mjOBJ_').lower()} named {name!r}")
-        return i
+        return _id(model, kind, name)
 
     def jid(name: str) -> int:
         return int(model.jnt_qposadr[ident(mujoco.mjtObj.mjOBJ_JOINT, name)])
@@ -605,7 +601,7 @@ class ReactiveController:
         self.corrections = np.zeros(6, int)
 
     def __call__(self, u: ControlInput) -> ControlOutput:
-        from .sim.control import ControlOutput
+        from .sim.control import ControlOutput, pi_torque
 
         if self._geometry is None:
             raise InputError("controller: call reset(geometry) before the first cycle")
@@ -625,14 +621,14 @@ class ReactiveController:
             target = np.ones(6)
         # The set-point correction is smoothed over a few cycles (the vote is noisy).
         self._scale += 0.3 * (target - self._scale)
-        ref = w_ref * self._scale
-        err = ref - u.wheel_speed
-        tau_max = self._geometry.max_wheel_torque_nm
-        trial = self._integral + err * u.dt
-        torque = self.kp * err + self.ki * trial
-        saturated = np.abs(torque) > tau_max
-        self._integral = np.where(saturated & (np.sign(err) == np.sign(torque)), self._integral, trial)
-        torque = np.clip(self.kp * err + self.ki * self._integral, -tau_max, tau_max)
+        torque, self._integral = pi_torque(
+            w_ref * self._scale - u.wheel_speed,
+            self._integral,
+            u.dt,
+            self.kp,
+            self.ki,
+            self._geometry.max_wheel_torque_nm,
+        )
         return ControlOutput(torque, np.array([s_front, s_rear]))
 
 

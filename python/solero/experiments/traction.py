@@ -43,15 +43,20 @@ def _slope(pitch_deg: float = 0.0, roll_deg: float = 0.0, friction: float = 1.0)
     return Terrain.heightfield(z - z.min(), (4.0, 4.0), friction=friction)
 
 
+#: The static poses of the check, each built when used: flat, a 12° climb, a 10° side slope, and
+#: rough ground.
+STATIC_TERRAINS = {
+    "flat": lambda: Terrain.flat(friction=1.0),
+    "climb 12°": lambda: _slope(pitch_deg=12.0),
+    "side slope 10°": lambda: _slope(roll_deg=10.0),
+    "rocks": lambda: Terrain.rocks(seed=3, friction=1.0, flat_start=0.0),
+    "hills": lambda: Terrain.hills(seed=5, amplitude=0.06, wavelength=0.8, friction=1.0, flat_start=0.0),
+}
+
+
 def static_terrains() -> dict[str, Terrain]:
-    """The static poses of the check: flat, a 12° climb, a 10° side slope, and rough ground."""
-    return {
-        "flat": Terrain.flat(friction=1.0),
-        "climb 12°": _slope(pitch_deg=12.0),
-        "side slope 10°": _slope(roll_deg=10.0),
-        "rocks": Terrain.rocks(seed=3, friction=1.0, flat_start=0.0),
-        "hills": Terrain.hills(seed=5, amplitude=0.06, wavelength=0.8, friction=1.0, flat_start=0.0),
-    }
+    """The static poses of the check (:data:`STATIC_TERRAINS`), built."""
+    return {name: make() for name, make in STATIC_TERRAINS.items()}
 
 
 def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -> dict[str, object]:
@@ -79,6 +84,9 @@ def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -
     fork = qpos("fork_upper")
     steering = np.array([qpos("steer_front"), qpos("steer_rear")])
     force = np.zeros((6, 3))
+    # Contact angles from the net force's normal direction is not right (traction tilts it): use
+    # MuJoCo's contact normals instead, weighted by the normal force.
+    normals = np.zeros((6, 3))
     in_contact = np.zeros(6, bool)
     f6 = np.zeros(6)
     for i in range(d.ncon):
@@ -90,19 +98,9 @@ def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -
         frame = c.frame.reshape(3, 3)
         sign = 1.0 if int(c.geom2) == rover._wheel_geoms[w] else -1.0  # force on the wheel
         force[w] += sign * (frame.T @ f6[:3])
+        normals[w] += max(f6[0], 0.0) * sign * c.frame[:3]
         in_contact[w] = True
     force_b = force @ body_from_world.T
-    # Contact angles from the net force's normal direction is not right (traction tilts it): use
-    # MuJoCo's contact normals instead, weighted by the normal force.
-    normals = np.zeros((6, 3))
-    for i in range(d.ncon):
-        c = d.contact[i]
-        w = rover._geom_to_wheel.get(int(c.geom1), rover._geom_to_wheel.get(int(c.geom2)))
-        if w is None:
-            continue
-        mujoco.mj_contactForce(m, d, i, f6)
-        sign = 1.0 if int(c.geom2) == rover._wheel_geoms[w] else -1.0
-        normals[w] += max(f6[0], 0.0) * sign * c.frame[:3]
     n_b = normals @ body_from_world.T
     angle = np.zeros(6)
     for i in range(6):
@@ -153,11 +151,11 @@ def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -
 
 def run_statics(ctx: Context) -> ExperimentResult:
     rows = {}
-    names = list(static_terrains())
+    names = list(STATIC_TERRAINS)
     if ctx.quick:
         names = ["climb 12°", "rocks"]
     for name in names:
-        terrain = static_terrains()[name]
+        terrain = STATIC_TERRAINS[name]()
         row = {}
         for variant in ("paper", "full3d"):
             rover = Rover(terrain, seed=ctx.seed, start=(0.0, 0.0, 0.0))
@@ -173,18 +171,32 @@ def run_statics(ctx: Context) -> ExperimentResult:
 
 
 # ---------------------------------------------------------------------------------- driving runs
+def check_surface(name: str) -> None:
+    """Raises :class:`~solero.errors.InputError` unless ``name`` is a terrain :func:`surface` knows
+    (without building it)."""
+    from ..errors import InputError
+
+    if name in ("hills", "rocks"):
+        return
+    if isinstance(name, str) and name.startswith("step"):
+        try:
+            float(name.removeprefix("step"))
+            return
+        except ValueError:
+            pass
+    raise InputError(f"terrain: expected 'hills', 'rocks' or 'stepNN' (NN cm), got {name!r}")
+
+
 def surface(name: str, friction: float, seed: int = 0) -> Terrain:
-    """The 3D surfaces of the sweep (Fig. 6's kind): ``"hills"`` and ``"rocks"``."""
+    """The 3D surfaces of the sweep (Fig. 6's kind): ``"hills"`` and ``"rocks"``; ``"stepNN"``, a
+    box step NN cm high."""
+    check_surface(name)
     if name == "hills":
         return Terrain.hills(seed=seed + 11, amplitude=0.04, wavelength=1.2, friction=friction, size=9.0)
     if name == "rocks":
         return Terrain.rocks(seed=seed + 12, friction=friction, size=9.0)
-    if name.startswith("step"):
-        h = float(name.removeprefix("step")) / 100.0
-        return Terrain.steps([h], [0.8], lengths=0.6, friction=friction)
-    from ..errors import InputError
-
-    raise InputError(f"terrain: expected 'hills', 'rocks' or 'stepNN' (NN cm), got {name!r}")
+    h = float(name.removeprefix("step")) / 100.0
+    return Terrain.steps([h], [0.8], lengths=0.6, friction=friction)
 
 
 RUN_OUT_M = 0.7  # how far past the end of the measured run the path goes (twice the look-ahead)
@@ -471,7 +483,7 @@ register(
         "Sect. 4, Eq. 1",
         "The quasi-static model M·U = R against MuJoCo's contact forces in static poses",
         run_statics,
-        {"terrains": list(static_terrains())},
+        {"terrains": list(STATIC_TERRAINS)},
     )
 )
 register(

@@ -110,14 +110,23 @@ class WheelSpeedPI:
         if self._geometry is None:
             raise InputError("controller: call reset(geometry) before the first cycle")
         w_ref, s_front, s_rear = _core.wheel_setpoints(self._geometry, u.speed, u.curvature)
-        err = w_ref - u.wheel_speed
-        tau_max = self._geometry.max_wheel_torque_nm
-        trial = self._integral + err * u.dt
-        torque = self.kp * err + self.ki * trial
-        saturated = np.abs(torque) > tau_max
-        self._integral = np.where(saturated & (np.sign(err) == np.sign(torque)), self._integral, trial)
-        torque = np.clip(self.kp * err + self.ki * self._integral, -tau_max, tau_max)
+        torque, self._integral = pi_torque(
+            w_ref - u.wheel_speed, self._integral, u.dt, self.kp, self.ki, self._geometry.max_wheel_torque_nm
+        )
         return ControlOutput(torque, np.array([s_front, s_rear]))
+
+
+def pi_torque(
+    err: np.ndarray, integral: np.ndarray, dt: float, kp: float, ki: float, tau_max: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One cycle of the per-wheel PI law: the torques ``kp e + ki integral(e)``, clipped to
+    ``±tau_max``, and the new integral (frozen on a wheel whose torque saturates in the direction
+    of its error: anti-windup)."""
+    trial = integral + err * dt
+    torque = kp * err + ki * trial
+    saturated = np.abs(torque) > tau_max
+    integral = np.where(saturated & (np.sign(err) == np.sign(torque)), integral, trial)
+    return np.clip(kp * err + ki * integral, -tau_max, tau_max), integral
 
 
 class PurePursuit:

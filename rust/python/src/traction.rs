@@ -227,9 +227,6 @@ impl PyTorqueOptimizer {
     /// `"paper"` or `"full3d"`.
     #[getter]
     fn variant(&self) -> &'static str {
-        match self.inner.settings().variant {
-            Variant::Paper => "paper",
-            Variant::Full3d => "full3d",
-        }
+        self.inner.settings().variant.name()
     }
 }

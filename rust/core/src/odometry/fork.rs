@@ -9,7 +9,7 @@ use crate::rover::ForkGeometry;
 use nalgebra::Vector3;
 
 /// Rotation about +y by `a` of the x-z components of `v`.
-fn rot_y(v: Vector3<f64>, a: f64) -> Vector3<f64> {
+pub(crate) fn rot_y(v: Vector3<f64>, a: f64) -> Vector3<f64> {
     let (s, c) = a.sin_cos();
     Vector3::new(c * v.x + s * v.z, v.y, -s * v.x + c * v.z)
 }

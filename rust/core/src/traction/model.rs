@@ -32,7 +32,7 @@
 //! virtual motion of a joint moves each wheel rigidly with its carrier.
 
 use super::TractionError;
-use crate::odometry::fork::front_wheel_centre;
+use crate::odometry::fork::{front_wheel_centre, rot_y};
 use crate::rover::{RoverGeometry, N_WHEELS, WHEEL_NAMES};
 use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -62,6 +62,14 @@ impl Variant {
                 name: "variant".into(),
                 expected: format!("'paper' or 'full3d', got '{other}'"),
             }),
+        }
+    }
+
+    /// The name [`Variant::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Paper => "paper",
+            Variant::Full3d => "full3d",
         }
     }
 
@@ -277,11 +285,6 @@ pub struct QuasiStaticModel {
 }
 
 /// Rotation about +y by `a` (the sign of the joint sensors: positive lowers +x points).
-fn rot_y(v: Vector3<f64>, a: f64) -> Vector3<f64> {
-    let (s, c) = a.sin_cos();
-    Vector3::new(c * v.x + s * v.z, v.y, -s * v.x + c * v.z)
-}
-
 /// Gravity in the body frame for Z-Y-X roll and pitch (independent of yaw).
 pub fn gravity_in_body(roll: f64, pitch: f64) -> Vector3<f64> {
     // R = Rz(yaw) Ry(pitch) Rx(roll); g_b = R^T (0, 0, -g).
@@ -338,6 +341,17 @@ pub fn quasi_static_model(
 ) -> Result<QuasiStaticModel, TractionError> {
     geometry.validate()?;
     masses.validate()?;
+    model_for_valid_rover(geometry, masses, state, variant)
+}
+
+/// [`quasi_static_model`] for a geometry and masses already validated (the optimiser's, checked
+/// once when it was built, not every control cycle); the state is checked.
+pub(crate) fn model_for_valid_rover(
+    geometry: &RoverGeometry,
+    masses: &PartMasses,
+    state: &TractionState,
+    variant: Variant,
+) -> Result<QuasiStaticModel, TractionError> {
     state.validate()?;
     let g = geometry;
     let r = g.wheel_radius_m;

@@ -29,7 +29,7 @@
 //! a free squeeze (MODELLING.md). `N_cap` bounds the LP (a wheel carrying more than `N_cap` is not
 //! a state of this rover).
 
-use super::model::{quasi_static_model, PartMasses, QuasiStaticModel, TractionState, Variant};
+use super::model::{model_for_valid_rover, PartMasses, QuasiStaticModel, TractionState, Variant};
 use super::TractionError;
 use crate::rover::{RoverGeometry, N_WHEELS, WHEEL_NAMES};
 use clarabel::algebra::CscMatrix;
@@ -316,27 +316,16 @@ impl<'a> Lp<'a> {
         let mut dense = DMatrix::zeros(m, nvar);
         let mut b = vec![0.0; m];
         for (r, (a, c, rhs)) in ineq.iter().enumerate() {
-            let mut off = 0.0;
-            for &(col, coef) in a {
-                off += coef * self.up[col];
-                for j in 0..k {
-                    dense[(r, j)] += coef * self.basis[(col, j)];
-                }
-            }
             dense[(r, k)] = *c;
-            b[r] = rhs - off;
+            b[r] = rhs - self.project(a, &mut dense, r);
         }
         let mut q = vec![0.0; nvar];
         q[k] = 1.0;
         match clarabel_lp(&dense, &b, &q, cache) {
-            Ok(x) => {
-                let y = DVector::from_column_slice(&x[..k]);
-                let u = &self.up + &self.basis * y;
-                LpOutcome::Solved {
-                    u: u.iter().copied().collect(),
-                    z: x[k],
-                }
-            }
+            Ok(x) => LpOutcome::Solved {
+                u: self.lift(&x[..k]),
+                z: x[k],
+            },
             Err(e) => e,
         }
     }
@@ -375,33 +364,41 @@ impl<'a> Lp<'a> {
         let mut dense = DMatrix::zeros(m, nvar);
         let mut b = vec![0.0; m];
         for (r, (a, t, rhs)) in ineq.iter().enumerate() {
-            let mut off = 0.0;
-            for &(col, coef) in a {
-                off += coef * self.up[col];
-                for j in 0..k {
-                    dense[(r, j)] += coef * self.basis[(col, j)];
-                }
-            }
             if let Some((j, coef)) = t {
                 dense[(r, k + j)] = *coef;
             }
-            b[r] = rhs - off;
+            b[r] = rhs - self.project(a, &mut dense, r);
         }
         let mut q = vec![0.0; nvar];
         for qj in q.iter_mut().skip(k) {
             *qj = 1.0;
         }
         match clarabel_lp(&dense, &b, &q, cache) {
-            Ok(x) => {
-                let y = DVector::from_column_slice(&x[..k]);
-                let u = &self.up + &self.basis * y;
-                LpOutcome::Solved {
-                    u: u.iter().copied().collect(),
-                    z: 0.0,
-                }
-            }
+            Ok(x) => LpOutcome::Solved {
+                u: self.lift(&x[..k]),
+                z: 0.0,
+            },
             Err(e) => e,
         }
+    }
+
+    /// A constraint row `a` over `U` in the null-space coordinates: adds `a Z` to the first
+    /// columns of `dense`'s row `r` and returns `a U_p` (which moves to the right-hand side).
+    fn project(&self, a: &[(usize, f64)], dense: &mut DMatrix<f64>, r: usize) -> f64 {
+        let mut off = 0.0;
+        for &(col, coef) in a {
+            off += coef * self.up[col];
+            for j in 0..self.basis.ncols() {
+                dense[(r, j)] += coef * self.basis[(col, j)];
+            }
+        }
+        off
+    }
+
+    /// `U = U_p + Z y`.
+    fn lift(&self, y: &[f64]) -> Vec<f64> {
+        let u = &self.up + &self.basis * DVector::from_column_slice(y);
+        u.iter().copied().collect()
     }
 
     /// `max_k |T_k| / N_k` over the wheels in contact (0 for a wheel with no load and no traction).
@@ -528,7 +525,7 @@ impl TorqueOptimiser {
 
     /// The model `M`, `R` for `state`.
     pub fn model(&self, state: &TractionState) -> Result<QuasiStaticModel, TractionError> {
-        quasi_static_model(&self.geometry, &self.masses, state, self.settings.variant)
+        model_for_valid_rover(&self.geometry, &self.masses, state, self.settings.variant)
     }
 
     fn fallback(
