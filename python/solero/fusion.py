@@ -115,10 +115,9 @@ def _rotations(att: np.ndarray) -> np.ndarray:
 def imu_point_to_o(states: np.ndarray, params: _core.FilterParams) -> np.ndarray:
     """Poses ``(N, 7)`` of O from filter states ``(N, 30)`` (which track the IMU's point)."""
     states = float_array(states, "states", (None, N_STATE))
-    att = states[:, STATE["att"]]
-    rot = _rotations(att)
-    p = states[:, STATE["p"]] - rot @ _lever_arm(params)
-    return np.column_stack([p, _core.quat_from_euler_zyx(np.ascontiguousarray(att))])
+    q = _core.quat_from_euler_zyx(np.ascontiguousarray(states[:, STATE["att"]]))
+    p = states[:, STATE["p"]] - _core.quat_to_rotation_matrix(q) @ _lever_arm(params)
+    return np.column_stack([p, q])
 
 
 def initial_state(

@@ -47,6 +47,16 @@ def _profile(traj, truth) -> np.ndarray:
     return tr.positions - truth.interpolate(tr.t).positions
 
 
+def _summary(final_m: float, profile: np.ndarray, length: float) -> dict:
+    """The goal error, its percentage of the path, the z profile RMS and the final per-axis error."""
+    return {
+        "final_m": final_m,
+        "final_pct": 100 * final_m / length,
+        "rms_z_m": float(np.sqrt(np.mean(profile[:, 2] ** 2))),
+        "final_xyz_m": np.abs(profile[-1]).tolist(),
+    }
+
+
 def _edge_log(height: float, seed: int):
     return Rover(Terrain.steps([height], [0.6], lengths=0.5), seed=seed).drive([(1.8, 0.0)], speed=0.1, timeout=80)
 
@@ -70,18 +80,8 @@ def run_imu_odometry(ctx: Context) -> ExperimentResult:
         rows[name] = {
             "path_length_m": length,
             "completed": bool(log.meta["completed"]),
-            "odometry": {
-                "final_m": _final_error(odo, truth),
-                "final_pct": 100 * _final_error(odo, truth) / length,
-                "rms_z_m": float(np.sqrt(np.mean(e_odo[:, 2] ** 2))),
-                "final_xyz_m": np.abs(e_odo[-1]).tolist(),
-            },
-            "odometry_imu": {
-                "final_m": _final_error(fused, truth),
-                "final_pct": 100 * _final_error(fused, truth) / length,
-                "rms_z_m": float(np.sqrt(np.mean(e_fus[:, 2] ** 2))),
-                "final_xyz_m": np.abs(e_fus[-1]).tolist(),
-            },
+            "odometry": _summary(_final_error(odo, truth), e_odo, length),
+            "odometry_imu": _summary(_final_error(fused, truth), e_fus, length),
         }
         plots[name] = (truth, odo, _within(fused, truth))
     # improvement along the path (full 3D): error of each at quarters of the distance travelled
@@ -196,12 +196,13 @@ def run_vme(ctx: Context) -> ExperimentResult:
     axes[2].set_xlabel("t [s]")
     axes[2].legend(fontsize=8)
     figure = ctx.save_figure(fig, "fusion_vme", dpi=100)
-    weighted = bool(zone_c) and sd(zone_c) > 2 * sd(good)
+    sd_c, sd_good = sd(zone_c), sd(good)
+    weighted = bool(zone_c) and sd_c > 2 * sd_good
     claims = [
         ClaimResult(
             "S5.vme_rejection",
             f"{len(zone_c)} of {len(ok)} VME motions with fewer than 30 points over three images (zone C); their "
-            f"median translation σ {sd(zone_c) * 1e3:.2f} mm against {sd(good) * 1e3:.2f} mm for the others "
+            f"median translation σ {sd_c * 1e3:.2f} mm against {sd_good * 1e3:.2f} mm for the others "
             f"(down-weighted: {weighted}); gate {gate:.1f}: {rejected} rejected, largest NIS {diag['nis'].max():.1f}; "
             f"final error {finals['odometry_imu_vme'] * 1e3:.1f} mm",
             weighted and final_pct <= 1.0,
@@ -224,7 +225,7 @@ def run_vme(ctx: Context) -> ExperimentResult:
         "vme": {
             "motions": len(ok),
             "zone_c": len(zone_c),
-            "median_sigma_m": {"zone_c": sd(zone_c), "reliable": sd(good)},
+            "median_sigma_m": {"zone_c": sd_c, "reliable": sd_good},
             "gate": gate,
             "rejected": rejected,
             "max_nis": float(diag["nis"].max()),

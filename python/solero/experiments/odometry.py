@@ -81,14 +81,15 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
     terrain = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
     waypoints = [(0.6, 0.0), (1.2, 0.1), (1.7, 0.35), (2.1, 0.7)]
     log = Rover(terrain, seed=ctx.seed).drive(waypoints, speed=0.1, timeout=90)
+    trajs = {method: odometry.run(log, method) for method in ("3d", "standard")}
     res = {}
-    for method in ("3d", "standard"):
-        g = ev.goal_error(odometry.run(log, method), log.truth)
+    for method, tr in trajs.items():
+        g = ev.goal_error(tr, log.truth)
         res[method] = {k: g[k] for k in ("x", "y", "z", "yaw", "yaw_pct", "path_length", "heading_change")}
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     truth = log.truth
     for method, colour in (("3d", "tab:green"), ("standard", "tab:red")):
-        tr = odometry.run(log, method)
+        tr = trajs[method]
         axes[0].plot(tr.positions[:, 0], tr.positions[:, 1], colour, label=method)
         axes[1].plot(tr.distances(), tr.positions[:, 2], colour, label=method)
     axes[0].plot(truth.positions[:, 0], truth.positions[:, 1], "k", label="truth")

@@ -127,10 +127,12 @@ impl InformationFilter {
 
     /// The covariance `P = Y^-1`.
     pub fn covariance(&self) -> Result<DMatrix<f64>, FusionError> {
-        Ok(self
-            .cov
-            .get_or_init(|| symmetrise(&self.factor.inverse()))
-            .clone())
+        Ok(self.cached_covariance().clone())
+    }
+
+    /// The covariance, computed from the factor once per information matrix.
+    fn cached_covariance(&self) -> &DMatrix<f64> {
+        self.cov.get_or_init(|| symmetrise(&self.factor.inverse()))
     }
 
     /// Prediction: `x+ = f(x)` (given as `x_pred`) with Jacobian `F` and process noise `Q`.
@@ -155,8 +157,7 @@ impl InformationFilter {
                 what: "predicted state".into(),
             });
         }
-        let p = self.covariance()?;
-        let p_pred = symmetrise(&(sandwich(f, &p) + q));
+        let p_pred = symmetrise(&(sandwich(f, self.cached_covariance()) + q));
         let info = symmetrise(&chol(&p_pred, "predicted covariance")?.inverse());
         self.factor = chol(&info, "predicted information matrix")?;
         self.info = info;

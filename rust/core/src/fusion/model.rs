@@ -44,7 +44,7 @@
 //! - Position fixes (e.g. ground truth or GNSS), linear in `p`.
 
 use super::MeasurementModel;
-use crate::geometry::wrap_angle;
+use crate::geometry::{hat, wrap_angle};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// Indices of the state blocks.
@@ -350,10 +350,6 @@ fn euler_rate_inverse(att: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(1.0, 0.0, -sp, 0.0, cr, sr * cp, 0.0, -sr, cr * cp)
 }
 
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
 /// SO(3) log as a rotation vector.
 pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
     let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
@@ -363,7 +359,7 @@ pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
 /// The inverse right Jacobian of SO(3) at rotation vector `phi`.
 fn right_jacobian_inverse(phi: &Vector3<f64>) -> Matrix3<f64> {
     let th = phi.norm();
-    let k = skew(phi);
+    let k = hat(phi);
     let c = if th < 1e-4 {
         1.0 / 12.0 + th * th / 720.0
     } else {
@@ -561,7 +557,7 @@ impl MeasurementModel for Odometry<'_> {
         let (vi, jatt) = rotate_back(&att, &v3(x, V));
         let vb = vi - w.cross(&self.0.lever_arm);
         // d(-w x r)/dw = [r]x
-        let jw = skew(&self.0.lever_arm);
+        let jw = hat(&self.0.lever_arm);
         let rt = rotation(&att).transpose();
         let scale = [1.0 + x[SOX], 1.0, 1.0 + x[SOZ]];
         let mut j = DMatrix::zeros(4, N);

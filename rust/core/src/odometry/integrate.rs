@@ -211,6 +211,9 @@ pub struct Odometry {
 /// Floor of a rolling distance's standard deviation, m (about an encoder count).
 const ROLLING_FLOOR_M: f64 = 1e-5;
 
+/// (front wheel, rear wheel) of each bogie, left then right.
+const BOGIE_WHEELS: [(usize, usize); 2] = [(1, 3), (2, 4)];
+
 fn rotation(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
     quat_from_euler_zyx(roll, pitch, yaw)
         .to_rotation_matrix()
@@ -281,7 +284,7 @@ impl Odometry {
             // Until the kinematics says otherwise, the ground under each bogie is parallel to its
             // link (both wheels touch it), and under the front and rear wheels to the body.
             self.ground_elevation = [-r.pitch; N_WHEELS];
-            for (side, (front, rear)) in [(1usize, 3usize), (2, 4)].into_iter().enumerate() {
+            for (side, (front, rear)) in BOGIE_WHEELS.into_iter().enumerate() {
                 let link = -(r.pitch + r.bogie[side]);
                 self.ground_elevation[front] = link;
                 self.ground_elevation[rear] = link;
@@ -404,7 +407,7 @@ impl Odometry {
         let mut mids = [Vector3::zeros(); 2];
         let mut updated = [false; N_WHEELS];
         // (front wheel index, rear wheel index) per bogie, left then right.
-        for (side, (front, rear)) in [(1usize, 3usize), (2, 4)].into_iter().enumerate() {
+        for (side, (front, rear)) in BOGIE_WHEELS.into_iter().enumerate() {
             let q_mid = 0.5 * (prev.bogie[side] + r.bogie[side]);
             // The link turns (front up positive) by minus the rotation about +y of beam and body.
             let d_beta = -((r.bogie[side] - prev.bogie[side]) + d_pitch);
@@ -434,7 +437,7 @@ impl Odometry {
                 // that of the rotation
                 let offset = 0.5 * (d[front] * d[front] - d[rear] * d[rear]).abs() / k;
                 let sigma_rot = offset * ll * self.settings.link_rotation_noise_rad / k;
-                let sigma_across = sigma_roll.hypot(sigma_rot) + 1e-5;
+                let sigma_across = sigma_roll.hypot(sigma_rot) + ROLLING_FLOOR_M;
                 let steepest = self.settings.max_contact_angle_rad;
                 for (wheel, dir, dw) in [
                     (rear, m.direction_rear(min_motion), d[rear]),
