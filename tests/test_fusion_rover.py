@@ -249,3 +249,24 @@ def test_a_lower_output_rate_records_the_same_states(step_log):
     assert len(every.diagnostics["t"]) == len(full.diagnostics["t"]), "the diagnostics keep every update"
     with pytest.raises(InputError, match="output_every"):
         F.run(step_log, output_every=0)
+
+
+def test_a_million_imu_samples_keep_the_filter_positive_definite():
+    """Issue #9's long run: 10^6 IMU samples (83 min at 200 Hz) with the inclinometer and odometry
+    through the batch filter, 2.3 million updates. A failed Cholesky factorisation of the
+    information matrix (not positive definite) is an error of the run; every recorded state is
+    finite and every variance positive. About 80 s here (``benches/bench_fusion_long.py`` times it)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benches"))
+    from bench_fusion import long_log
+
+    log, odo = long_log(1_000_000 / 200.0 / 60.0)
+    assert len(log.imu.t) == 1_000_000
+    res = F.run(log, ("imu", "inclinometer", "odometry"), odometry=odo, output_every=5000)
+    print(f"\n{len(log.imu.t)} IMU samples, {len(res.diagnostics['t'])} updates, {len(res.trajectory)} outputs")
+    assert len(res.diagnostics["t"]) > 2_000_000
+    assert np.all(np.isfinite(res.states)) and np.all(np.isfinite(res.std))
+    assert np.all(res.std > 0)
+    assert np.all(res.diagnostics["accepted"]), "no update refused: the estimate stayed consistent with the readings"
