@@ -64,11 +64,13 @@ def test_a_gyro_bias_step_is_tracked_and_flagged(block_log):
     assert after > 10 * before
 
 
-def test_an_encoder_dropout_keeps_the_fused_error_bounded(block_log):
+def test_an_encoder_dropout_is_flagged_and_bridged_by_the_imu(block_log):
     """Encoders frozen for 2 s while the rover drives (t 3-5 s, on flat ground before the block):
-    odometry loses about 0.2 m. The fusion's error stays bounded by the odometry's (it is not
-    better: at constant speed the IMU sees no deceleration to contradict "stopped", and the model
-    trusts the odometry's zero velocity), and the odometry's innovations rise during the dropout."""
+    odometry loses about 0.16 m. At constant speed the IMU sees no deceleration to contradict the
+    odometry's "stopped", so a filter that takes it follows it (its innovations rise only 4x, far
+    below a gate). Frozen counts while the rover is commanded to move are flagged instead
+    (``solero.odometry.frozen_encoders``), and the fusion leaves those measurements out: the IMU
+    carries the velocity through the gap."""
     enc = block_log.encoders
     w = enc.wheel_angle.copy()
     drop = (enc.t >= 3.0) & (enc.t < 5.0)
@@ -78,17 +80,24 @@ def test_an_encoder_dropout_keeps_the_fused_error_bounded(block_log):
     w[after] -= w[after][0] - w[k0]  # the counts resume from the frozen value: the travel is lost
     faulty = _edit(block_log, "encoders", wheel_angle=w)
     odo = odometry.run(faulty, "3d")
+    taken = fusion.run(faulty, SENSORS, odometry=odo, skip_frozen_encoders=False)
     res = fusion.run(faulty, SENSORS, odometry=odo)
     e_odo = _final_error(odo, block_log.truth)
+    e_taken = _final_error(taken.trajectory, block_log.truth)
     e_fus = _final_error(res.trajectory, block_log.truth)
-    d = res.sensor("odometry")
-    flagged = np.max(d["nis"][(d["t"] >= 3.0) & (d["t"] < 5.0)]) / np.median(d["nis"][d["t"] < 3.0])
+    d = taken.sensor("odometry")
+    nis_rise = np.max(d["nis"][(d["t"] >= 3.0) & (d["t"] < 5.0)]) / np.median(d["nis"][d["t"] < 3.0])
+    flagged = res.odometry_frozen
     print(
-        f"\nencoder dropout 2 s: final error odometry {e_odo * 1e3:.0f} mm, fused {e_fus * 1e3:.0f} mm; odometry NIS x{flagged:.0f}"
+        f"\nencoder dropout 2 s: final error odometry {e_odo * 1e3:.0f} mm; fused taking the frozen odometry "
+        f"{e_taken * 1e3:.0f} mm (odometry NIS x{nis_rise:.0f}); flagged {len(flagged)} odometry measurements "
+        f"({flagged.min():.2f}-{flagged.max():.2f} s) and fused without them {e_fus * 1e3:.0f} mm"
     )
     assert e_odo > 0.15
-    assert e_fus < e_odo + 0.05
-    assert flagged > 3
+    assert e_taken < e_odo + 0.05 and nis_rise > 3
+    assert len(flagged) >= 18 and flagged.min() >= 3.0 and flagged.max() <= 5.1, "the dropout is flagged, only it"
+    assert len(fusion.run(block_log, SENSORS).odometry_frozen) == 0, "nothing flagged without the fault"
+    assert e_fus < 0.5 * e_odo, "the IMU bridges the gap"
 
 
 @pytest.fixture(scope="module")
@@ -214,3 +223,29 @@ def test_nees_returns_inside_its_bounds_after_each_fault():
     assert rejected_slip >= 0.8 * runs * 10, "the gate flags the slipping odometry"
     assert rejected_shock == 2 * runs, "the gates flag both halves of the shocked IMU sample"
     assert all(v >= 0.9 for v in fractions.values()), fractions
+
+
+def test_frozen_encoders_needs_a_long_freeze_while_driving(block_log):
+    """A freeze shorter than ``min_cycles`` samples, or one while the rover is commanded to stand
+    still, is not a dropout; bad arguments are refused by name."""
+    enc, cmd = block_log.encoders, block_log.commands
+    w = enc.wheel_angle.copy()
+    w[101:104] = w[100]  # 3 unchanged samples (then the counts jump back to the true ones)
+    short = _edit(block_log, "encoders", wheel_angle=w)
+    assert not odometry.frozen_encoders(short).any()
+    assert odometry.frozen_encoders(short, min_cycles=3).sum() == 3
+    w = enc.wheel_angle.copy()
+    w[100:130] = w[100]
+    speed = np.asarray(cmd.speed, dtype=float).copy()
+    speed[:] = 0.0
+    parked = _edit(_edit(block_log, "encoders", wheel_angle=w), "commands", speed=speed)
+    assert not odometry.frozen_encoders(parked).any(), "standing still as commanded"
+    with pytest.raises(InputError, match="min_cycles"):
+        odometry.frozen_encoders(block_log, min_cycles=0)
+    with pytest.raises(InputError, match="min_speed_m_s"):
+        odometry.frozen_encoders(block_log, min_speed_m_s=float("nan"))
+    no_commands = SensorLog(
+        {n: {"t": block_log[n].t, **{f: block_log[n][f] for f in block_log[n]}} for n in ("encoders",)}, {}
+    )
+    with pytest.raises(InputError, match="commands"):
+        odometry.frozen_encoders(no_commands)

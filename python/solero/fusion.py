@@ -54,7 +54,7 @@ True
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -214,6 +214,9 @@ class FusionResult:
         diagnostics: one row per update: ``t``, ``sensor`` (name), ``nis``, ``accepted``, ``dim``
             (the measurement's dimension, the NIS's degrees of freedom).
         vme_unmatched: VME motions dropped because their first image was not the filter's clone.
+        odometry_frozen: times of the odometry measurements left out because the encoders were
+            frozen while the rover was commanded to move (:func:`solero.odometry.frozen_encoders`):
+            an encoder dropout, flagged.
     """
 
     trajectory: Trajectory
@@ -222,6 +225,7 @@ class FusionResult:
     pose_cov: np.ndarray
     diagnostics: dict[str, np.ndarray]
     vme_unmatched: int
+    odometry_frozen: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def sensor(self, name: str) -> dict[str, np.ndarray]:
         """The diagnostics rows of one sensor."""
@@ -313,6 +317,7 @@ def run(
     P0: np.ndarray | None = None,
     align_to_imu: bool = False,
     output_every: int = 1,
+    skip_frozen_encoders: bool = True,
 ) -> FusionResult:
     """Fuses a log's sensors in one call into Rust.
 
@@ -338,6 +343,10 @@ def run(
             impacts of sharp edges need, centimetres per second). Off by default: on the simulated
             sharp edges it lets the IMU's integration errors weigh more and the goal error grows
             (measured, see the fusion notes).
+        skip_frozen_encoders: leave out the odometry measurements over encoder samples that
+            :func:`solero.odometry.frozen_encoders` flags (needs the log's ``encoders`` and
+            ``commands``; their times are in :attr:`FusionResult.odometry_frozen`): frozen counts
+            while driving say "stopped", which the IMU at constant speed cannot contradict.
         output_every: record the state after every ``output_every``-th distinct time (and the
             last); the diagnostics keep every update. The output is 768 bytes per record, so a
             10-minute 200 Hz log is about 90 MB at 1 and under 5 MB at 20 (10 Hz).
@@ -369,7 +378,7 @@ def run(
     if "inclinometer" in sensors:
         need("inclinometer")
         incl_t, incl = log.inclinometer.t, np.column_stack([log.inclinometer.roll, log.inclinometer.pitch])
-    odo_t, odo = np.zeros(0), _empty(4)
+    odo_t, odo, frozen_t = np.zeros(0), _empty(4), np.zeros(0)
     if "odometry" in sensors:
         if odometry is None:
             need("encoders")
@@ -377,6 +386,8 @@ def run(
 
             odometry = _odometry.run(log, "3d")
         odo_t, odo = odometry_measurements(odometry, odometry_every)
+        if skip_frozen_encoders and log is not None and "encoders" in log and "commands" in log:
+            odo_t, odo, frozen_t = _without_frozen(log, odometry, odometry_every, odo_t, odo)
     image_t, vme_t0, vme_t1, vme_z, vme_cov = np.zeros(0), np.zeros(0), np.zeros(0), _empty(6), _empty(36)
     if "vme" in sensors:
         if vme is None:
@@ -450,7 +461,24 @@ def run(
         "accepted": out["diag_accepted"],
         "dim": out["diag_dim"],
     }
-    return FusionResult(traj, x, np.sqrt(out["var"]), out["pose_cov"], diagnostics, int(out["vme_unmatched"]))
+    return FusionResult(traj, x, np.sqrt(out["var"]), out["pose_cov"], diagnostics, int(out["vme_unmatched"]), frozen_t)
+
+
+def _without_frozen(
+    log: SensorLog, odometry: Trajectory, every: int, odo_t: np.ndarray, odo: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The odometry measurements without those whose interval holds a frozen encoder sample, and
+    the times of those left out."""
+    from .odometry import frozen_encoders
+
+    frozen = frozen_encoders(log)
+    if not frozen.any():
+        return odo_t, odo, np.zeros(0)
+    ends = odometry.t[:: int(every)]
+    hits = np.searchsorted(ends, log.encoders.t[frozen], side="left")  # interval (ends[k-1], ends[k]]
+    bad = np.zeros(len(odo_t), bool)
+    bad[np.clip(hits - 1, 0, len(odo_t) - 1)[(hits >= 1) & (hits <= len(odo_t))]] = True
+    return odo_t[~bad], odo[~bad], odo_t[bad]
 
 
 def model_monte_carlo(params: _core.FilterParams, runs: int = 20, duration: float = 30.0, seed: int = 0) -> dict:

@@ -14,6 +14,7 @@ Both consume only sensor streams of a :class:`~solero.SensorLog` (``encoders``, 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,7 @@ from .errors import InputError
 from .log import SensorLog
 from .trajectory import Trajectory
 
-__all__ = ["METHODS", "Odometry", "OdometryResult", "run", "run_with_contacts"]
+__all__ = ["METHODS", "Odometry", "OdometryResult", "frozen_encoders", "run", "run_with_contacts"]
 
 METHODS = ("3d", "standard")
 Odometry = _core.Odometry
@@ -156,3 +157,36 @@ def run_with_contacts(
 def run(log: SensorLog, method: str = "3d", **kwargs: object) -> Trajectory:
     """The odometry's trajectory over a whole log (see :func:`run_with_contacts` for the arguments)."""
     return run_with_contacts(log, method, **kwargs).trajectory  # type: ignore[arg-type]
+
+
+def frozen_encoders(log: SensorLog, *, min_cycles: int = 5, min_speed_m_s: float = 0.02) -> np.ndarray:
+    """Where the encoders have stopped reporting: ``(N,)`` booleans, one per encoder sample, True
+    where all six wheel angles have not changed for at least ``min_cycles`` consecutive samples
+    while the rover was commanded to move faster than ``min_speed_m_s`` (the log's ``commands``
+    stream, ``speed``, interpolated to the encoder times).
+
+    Frozen counts while driving are a dropout (a stalled rover shows them too, with its wheels
+    blocked; either way, the odometry's "stopped" is not to be trusted over the IMU there).
+
+    Raises:
+        InputError: no ``encoders`` or ``commands`` stream, or bad settings.
+    """
+    if not isinstance(log, SensorLog):
+        raise InputError(f"log: expected a solero.SensorLog, got {type(log).__name__}")
+    for stream in ("encoders", "commands"):
+        if stream not in log:
+            raise InputError(f"log: the encoder check needs a {stream!r} stream; the log has {list(log.streams)}")
+    if isinstance(min_cycles, bool) or not isinstance(min_cycles, (int, np.integer)) or min_cycles < 1:
+        raise InputError(f"min_cycles: expected an integer >= 1, got {min_cycles!r}")
+    if not (isinstance(min_speed_m_s, (int, float)) and math.isfinite(min_speed_m_s) and min_speed_m_s >= 0):
+        raise InputError(f"min_speed_m_s: expected a finite speed >= 0, got {min_speed_m_s!r}")
+    enc = log.encoders
+    still = np.zeros(len(enc.t), bool)
+    still[1:] = np.all(np.diff(enc.wheel_angle, axis=0) == 0.0, axis=1)
+    frozen = np.zeros(len(still), bool)
+    edges = np.diff(np.r_[0, still.astype(np.int8), 0])
+    for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        if end - start >= min_cycles:
+            frozen[start:end] = True
+    speed = np.interp(enc.t, log.commands.t, np.abs(np.asarray(log.commands.speed, dtype=float)))
+    return frozen & (speed > min_speed_m_s)
