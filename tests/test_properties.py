@@ -4,6 +4,8 @@ crashes or returns NaN silently."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -215,3 +217,49 @@ def test_the_torque_optimiser_never_panics(v, contact):
     assert np.all(np.isfinite(res.torques)), "a fallback has zero torques, never NaN"
     if not res.ok:
         assert res.reason
+
+
+@SETTINGS
+@given(
+    arrays,
+    st.integers(min_value=0, max_value=12),
+    st.sampled_from(["3d", "standard", "bogus"]),
+    hnp.arrays(np.float64, st.integers(0, 12), elements=floats),
+)
+def test_odometry_never_panics(a, n, method, t):
+    """The batch odometry on any readings: random shapes, NaN and infinities, timestamps in any
+    order; the Sect. 3 estimator's output is finite or the input is refused by name."""
+    g = _rover_geometry()
+    rng = np.random.default_rng(n)
+    wheels = rng.normal(0.0, 1.0, (n, 6)).cumsum(axis=0)
+    rows2, col = rng.normal(0.0, 0.1, (n, 2)), rng.normal(0.0, 0.1, n)
+    finite_or_refused(lambda: _core.odometry_run(g, method, t, wheels, rows2, col, rows2, col, col))
+    finite_or_refused(lambda: _core.odometry_run(g, method, np.arange(n) * 0.02, a, rows2, col, rows2, col, col))
+    finite_or_refused(lambda: _core.odometry_run(g, method, np.arange(n) * 0.02, wheels, a, col, rows2, a, col))
+
+
+@functools.lru_cache(maxsize=1)
+def _rover_geometry():
+    from solero.sim import load_geometry
+
+    return load_geometry()
+
+
+@SETTINGS
+@given(hnp.arrays(np.float64, st.tuples(st.integers(2, 30), st.just(6)), elements=floats), floats)
+def test_frozen_encoders_never_panics(wheel_angle, speed):
+    from solero import odometry
+
+    n = len(wheel_angle)
+    try:
+        log = SensorLog(
+            {
+                "encoders": {"t": np.arange(1, n + 1) * 0.02, "wheel_angle": wheel_angle},
+                "commands": {"t": np.arange(1, n + 1) * 0.02, "speed": np.full(n, speed)},
+            }
+        )
+    except InputError as exc:
+        assert str(exc)
+        return
+    out = odometry.frozen_encoders(log)
+    assert out.dtype == bool and out.shape == (n,)
