@@ -249,3 +249,36 @@ def test_frozen_encoders_needs_a_long_freeze_while_driving(block_log):
     )
     with pytest.raises(InputError, match="commands"):
         odometry.frozen_encoders(no_commands)
+
+
+def test_all_wheels_slipping_is_unseen_without_vme_and_flagged_and_corrected_with_it():
+    """A slippery 14° ramp (μ 0.25) where the rover stalls with all six wheels spinning: odometry
+    and odometry + IMU overestimate the distance by metres and their innovations stay as they were;
+    with VME the fused error stays at millimetres, and the odometry's innovations show the slip
+    (its NIS rises many times over against the VME-corrected state)."""
+    from solero.experiments import fusion as ef
+
+    log = ef._stereo_log(ef._slippery_ramp(friction=0.25), [(1.8, 0.0)], 0, timeout=30.0)
+    r = ef._three_ways(log)
+    truth = log.truth
+    slipping = np.all(np.abs(log.wheels.slip) > 0.1, axis=1)
+    start = float(log.wheels.t[slipping].min())
+    e_odo = _final_error(r["odometry"], truth)
+    e_imu = _final_error(r["odometry_imu"].trajectory, truth)
+    e_vme = _final_error(r["all"].trajectory, truth)
+
+    def rise(res) -> float:
+        d = res.sensor("odometry")
+        return float(np.median(d["nis"][d["t"] > start + 1.0]) / np.median(d["nis"][d["t"] < start - 1.0]))
+
+    rise_imu, rise_vme = rise(r["odometry_imu"]), rise(r["all"])
+    print(
+        f"\nall wheels slipping from {start:.1f} s ({100 * slipping.mean():.0f}% of the run): final error odometry "
+        f"{e_odo * 1e3:.0f} mm, + IMU {e_imu * 1e3:.0f} mm (odometry NIS x{rise_imu:.1f}), + VME {e_vme * 1e3:.1f} mm "
+        f"(odometry NIS x{rise_vme:.0f})"
+    )
+    assert slipping.mean() > 0.2
+    assert e_odo > 1.0 and e_imu > 0.5 * e_odo, "odometry + IMU cannot see it"
+    assert rise_imu < 2.0
+    assert e_vme < 0.01 * truth.path_length + 0.005, "VME corrects it"
+    assert rise_vme > 5.0, "with VME the odometry's innovations flag the slip"
