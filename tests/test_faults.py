@@ -27,6 +27,21 @@ def _edit(log: SensorLog, stream: str, **fields: np.ndarray) -> SensorLog:
     return SensorLog(streams, log.meta)
 
 
+def _position_nees(res, truth) -> tuple[np.ndarray, np.ndarray]:
+    """Times and position NEES (3 dof) of a fusion run against the truth."""
+    tr = res.trajectory
+    keep = (tr.t >= truth.t[0]) & (tr.t <= truth.t[-1])
+    e = tr.positions[keep] - truth.interpolate(tr.t[keep]).positions
+    cov = res.pose_cov[keep][:, :3, :3]
+    return tr.t[keep], np.einsum("ni,ni->n", e, np.linalg.solve(cov, e[..., None])[..., 0])
+
+
+#: The upper 95% bound of a 3-dof NEES. On the simulator the filter is conservative (its NEES lies
+#: below the lower bound most of the time: ``fusion_consistency``), so after a fault the check is that
+#: it stays under this bound; the two-sided recovery is shown on the model's own Monte Carlo below.
+NEES3_HI = 9.348
+
+
 def _final_error(traj, truth) -> float:
     tr = traj[(traj.t >= truth.t[0]) & (traj.t <= truth.t[-1])]
     return float(np.linalg.norm(tr.positions[-1] - truth.interpolate(tr.t[-1:]).positions[0]))
@@ -62,6 +77,9 @@ def test_a_gyro_bias_step_is_tracked_and_flagged(block_log):
     assert np.median(bz[late]) > 0.01
     assert yaw < 1.0
     assert after > 10 * before
+    t, nees = _position_nees(res, block_log.truth)
+    print(f"position NEES after the step: max {nees[t >= 6.0].max():.2f} (upper bound {NEES3_HI})")
+    assert np.all(nees[t >= 6.0] <= NEES3_HI)
 
 
 def test_an_encoder_dropout_is_flagged_and_bridged_by_the_imu(block_log):
@@ -98,6 +116,9 @@ def test_an_encoder_dropout_is_flagged_and_bridged_by_the_imu(block_log):
     assert len(flagged) >= 18 and flagged.min() >= 3.0 and flagged.max() <= 5.1, "the dropout is flagged, only it"
     assert len(fusion.run(block_log, SENSORS).odometry_frozen) == 0, "nothing flagged without the fault"
     assert e_fus < 0.5 * e_odo, "the IMU bridges the gap"
+    t, nees = _position_nees(res, block_log.truth)
+    print(f"position NEES after the dropout: max {nees[t >= 5.0].max():.2f} (upper bound {NEES3_HI})")
+    assert np.all(nees[t >= 5.0] <= NEES3_HI)
 
 
 @pytest.fixture(scope="module")
