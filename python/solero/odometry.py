@@ -182,7 +182,8 @@ def frozen_encoders(log: SensorLog, *, min_cycles: int = 5, min_speed_m_s: float
         raise InputError(f"min_speed_m_s: expected a finite speed >= 0, got {min_speed_m_s!r}")
     enc = log.encoders
     still = np.zeros(len(enc.t), bool)
-    still[1:] = np.all(np.diff(enc.wheel_angle, axis=0) == 0.0, axis=1)
+    w = enc.wheel_angle
+    still[1:] = np.all(w[1:] == w[:-1], axis=1)
     frozen = np.zeros(len(still), bool)
     edges = np.diff(np.r_[0, still.astype(np.int8), 0])
     for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
