@@ -26,11 +26,12 @@ def test_both_methods_track_a_straight_run_on_flat_ground(flat_log):
     assert ev.goal_error(solero.odometry.run(flat_log, "standard"), flat_log.truth)["z"] < 1.0
 
 
-@pytest.mark.xfail(
-    strict=True, reason="issue #4 in progress: angle-sensor noise makes 3D-Odometry's z drift ~2% on flat ground"
-)
 def test_3d_odometry_keeps_z_on_flat_ground(flat_log):
-    assert ev.goal_error(solero.odometry.run(flat_log, "3d"), flat_log.truth)["z"] < 1.0
+    """With the simulator's sensor noise (angle sensors, encoder quantisation): the anchored ground
+    direction keeps 3D-Odometry's height from drifting (it drifted 2 % of the distance before)."""
+    z = ev.goal_error(solero.odometry.run(flat_log, "3d"), flat_log.truth)["z"]
+    print(f"\n3D-Odometry on flat ground: z error at the goal {z:.2f} % of the path")
+    assert z < 1.0
 
 
 def test_online_odometry_equals_the_batch_run(flat_log):

@@ -6,6 +6,14 @@
 //! rover centre O, `[x, y, z]`, and the change of heading; roll and pitch come from the
 //! inclinometer. The wheel-centre motions also give every wheel's ground contact angle.
 //!
+//! Where a link does not turn (flat ground, a uniform slope) the kinematics cannot observe the
+//! ground's direction under its wheels; each wheel keeps a prior that the kinematics updates where
+//! the link turns. The prior is anchored: once a link has not turned (within
+//! `ANCHOR_ROTATION_RAD`) over `ANCHOR_WINDOW_LINKS` link lengths of travel, its rear wheel has
+//! rolled where its front wheel rolled, so both lie on one plane parallel to the link, and their
+//! ground direction is set to the link's. Without it, a direction misjudged at an edge, or angle
+//! noise, drove the height on flat ground (2 % of the distance with the simulator's sensors).
+//!
 //! **Standard method**: planar odometry in the plane the inclinometer gives: the mean rolling
 //! distance of the bogie wheels along the body x axis, the heading change from the left/right
 //! difference, projected into the world with the measured roll and pitch.
@@ -201,6 +209,12 @@ pub struct Odometry {
     ground_elevation: [f64; N_WHEELS],
     /// Its variance, rad².
     ground_variance: [f64; N_WHEELS],
+    /// Per bogie, (travel, link elevation) over the last stretch of travel: the anchor's window.
+    link_history: [std::collections::VecDeque<(f64, f64)>; 2],
+    /// Per bogie, the rolling distance travelled so far (committed steps), m.
+    bogie_travel: [f64; 2],
+    /// Per bogie, this step's (travel, link elevation), taken into the history on commit.
+    pending_link: [(f64, f64); 2],
     cycles: usize,
     // Derived geometry.
     link_length: [f64; 2],
@@ -210,6 +224,10 @@ pub struct Odometry {
 
 /// Floor of a rolling distance's standard deviation, m (about an encoder count).
 const ROLLING_FLOOR_M: f64 = 1e-5;
+
+/// The anchor's window, in link lengths of travel, and the largest link rotation within it.
+const ANCHOR_WINDOW_LINKS: f64 = 1.05;
+const ANCHOR_ROTATION_RAD: f64 = 0.01;
 
 /// (front wheel, rear wheel) of each bogie, left then right.
 const BOGIE_WHEELS: [(usize, usize); 2] = [(1, 3), (2, 4)];
@@ -248,6 +266,9 @@ impl Odometry {
             contact_angle: [0.0; N_WHEELS],
             ground_elevation: [0.0; N_WHEELS],
             ground_variance: [0.05 * 0.05; N_WHEELS],
+            link_history: Default::default(),
+            bogie_travel: [0.0; 2],
+            pending_link: [(0.0, 0.0); 2],
             cycles: 0,
             link_length,
             mid_from_o,
@@ -348,6 +369,18 @@ impl Odometry {
             self.key_pose = pose;
             self.yaw = wrap_angle(yaw_new);
             self.last = Some(*r);
+            if self.settings.method == Method::ThreeD {
+                for side in 0..2 {
+                    let sample = self.pending_link[side];
+                    self.bogie_travel[side] = sample.0;
+                    let window = ANCHOR_WINDOW_LINKS * self.link_length[side];
+                    let hist = &mut self.link_history[side];
+                    hist.push_back(sample);
+                    while hist.len() > 2 && sample.0 - hist[1].0 >= window {
+                        hist.pop_front();
+                    }
+                }
+            }
         } else {
             self.contact_angle = saved_contacts;
             (self.ground_elevation, self.ground_variance) = saved_ground;
@@ -425,6 +458,28 @@ impl Odometry {
             for wheel in [rear, front] {
                 self.ground_variance[wheel] += self.settings.ground_change_rad2_per_m * travel;
                 self.ground_elevation[wheel] += relax * (-pitch_mid - self.ground_elevation[wheel]);
+            }
+            // Anchor: a link that has not turned over more than its length of travel has had its
+            // rear wheel roll where its front wheel rolled, on one plane with it; the ground under
+            // both is then parallel to the link (this is what the kinematics cannot see on flat
+            // ground or a uniform slope, where no rotation conditions it).
+            // (The history takes this step's sample when the step is committed: `update`.)
+            let total = self.bogie_travel[side] + travel;
+            self.pending_link[side] = (total, link_elevation);
+            let hist = &self.link_history[side];
+            let spans = hist
+                .front()
+                .is_some_and(|&(t0, _)| total - t0 >= ANCHOR_WINDOW_LINKS * ll);
+            let (lo, hi) = hist
+                .iter()
+                .fold((link_elevation, link_elevation), |(lo, hi), &(_, e)| {
+                    (lo.min(e), hi.max(e))
+                });
+            if spans && hi - lo < ANCHOR_ROTATION_RAD {
+                for wheel in [rear, front] {
+                    self.ground_elevation[wheel] = link_elevation;
+                    self.ground_variance[wheel] = ANCHOR_ROTATION_RAD * ANCHOR_ROTATION_RAD;
+                }
             }
             // Measure: the kinematic solution, weighted by how well the link rotation conditions it.
             let (m, solved) = bogie_motion(d[rear], d[front], ll, d_beta, ll * eps_rot, 0.0);
@@ -567,6 +622,47 @@ mod tests {
         let steps = run(&g, OdometrySettings::default(), Pose::identity(), &readings).unwrap();
         let p = steps.last().unwrap().pose.translation.vector;
         assert!(p.z.abs() < 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn a_wrong_ground_direction_is_anchored_once_the_link_has_not_turned_for_its_length() {
+        // Flat ground, level links, but the ground under the bogie wheels believed to rise 0.2 rad
+        // (what a misjudged edge leaves behind): the height grows until the rover has rolled one
+        // link length without the links turning, then stays.
+        let g = shrimp();
+        let mut odo =
+            Odometry::new(g.clone(), OdometrySettings::default(), Pose::identity()).unwrap();
+        let r = g.wheel_radius_m;
+        let link = odo.link_length[0];
+        let n = (3.0 * link / (0.01 * r)) as usize;
+        let mut heights = Vec::new();
+        for k in 0..n {
+            let step = odo
+                .update(&reading(k as f64 * 0.02, k as f64 * 0.01, [0.0; 2], 0.0))
+                .unwrap();
+            if k == 0 {
+                for (front, rear) in BOGIE_WHEELS {
+                    odo.ground_elevation[front] = 0.2;
+                    odo.ground_elevation[rear] = 0.2;
+                }
+            }
+            heights.push((k as f64 * 0.01 * r, step.pose.translation.vector.z));
+        }
+        let z_at = |d: f64| heights.iter().find(|(x, _)| *x >= d).unwrap().1;
+        eprintln!(
+            "link {link}; {:?}",
+            heights.iter().step_by(20).collect::<Vec<_>>()
+        );
+        assert!(
+            z_at(0.5 * link) > 0.01,
+            "the wrong prior moves the height first"
+        );
+        let settled = z_at(ANCHOR_WINDOW_LINKS * link + 0.02);
+        let end = heights.last().unwrap().1;
+        assert!(
+            (end - settled).abs() < 1e-9,
+            "anchored: {settled} then {end}"
+        );
     }
 
     #[test]
