@@ -215,6 +215,8 @@ pub struct Odometry {
     bogie_travel: [f64; 2],
     /// Per bogie, this step's (travel, link elevation), taken into the history on commit.
     pending_link: [(f64, f64); 2],
+    /// Per bogie, the lowest and highest link elevation in the history.
+    link_range: [(f64, f64); 2],
     cycles: usize,
     // Derived geometry.
     link_length: [f64; 2],
@@ -269,6 +271,7 @@ impl Odometry {
             link_history: Default::default(),
             bogie_travel: [0.0; 2],
             pending_link: [(0.0, 0.0); 2],
+            link_range: [(f64::INFINITY, f64::NEG_INFINITY); 2],
             cycles: 0,
             link_length,
             mid_from_o,
@@ -379,6 +382,11 @@ impl Odometry {
                     while hist.len() > 2 && sample.0 - hist[1].0 >= window {
                         hist.pop_front();
                     }
+                    self.link_range[side] = hist
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(_, e)| {
+                            (lo.min(e), hi.max(e))
+                        });
                 }
             }
         } else {
@@ -470,11 +478,8 @@ impl Odometry {
             let spans = hist
                 .front()
                 .is_some_and(|&(t0, _)| total - t0 >= ANCHOR_WINDOW_LINKS * ll);
-            let (lo, hi) = hist
-                .iter()
-                .fold((link_elevation, link_elevation), |(lo, hi), &(_, e)| {
-                    (lo.min(e), hi.max(e))
-                });
+            let (lo, hi) = self.link_range[side];
+            let (lo, hi) = (lo.min(link_elevation), hi.max(link_elevation));
             if spans && hi - lo < ANCHOR_ROTATION_RAD {
                 for wheel in [rear, front] {
                     self.ground_elevation[wheel] = link_elevation;
