@@ -185,13 +185,14 @@ def odometry_run(
     initial_pose: F64 | None = None,
     min_link_rotation_rad: float = 2e-4,
     min_contact_motion_m: float = 2e-4,
-    min_step_m: float = 4e-3,
+    min_step_m: float = 8e-3,
     ground_change_rad2_per_m: float = 3.0,
-    rolling_noise: float = 0.01,
+    rolling_noise: float = 0.03,
     max_contact_angle_rad: float = 0.9,
     ground_memory_m: float = 0.0,
     link_rotation_noise_rad: float = 1.7e-3,
     heading_from_steering: bool = False,
+    bogie_slip_ratio: float = 1.3,
 ) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.bool_]]:
     """3D-Odometry (``method="3d"``) or the standard method over ``N`` cycles: ``t (N,)`` s,
     ``wheel_angle (N, 6)``, ``bogie (N, 2)``, ``fork (N,)``, ``steering (N, 2)``, ``roll (N,)``, ``pitch (N,)`` rad;
@@ -223,13 +224,14 @@ class Odometry:
         initial_pose: F64 | None = None,
         min_link_rotation_rad: float = 2e-4,
         min_contact_motion_m: float = 2e-4,
-        min_step_m: float = 4e-3,
+        min_step_m: float = 8e-3,
         ground_change_rad2_per_m: float = 3.0,
-        rolling_noise: float = 0.01,
+        rolling_noise: float = 0.03,
         max_contact_angle_rad: float = 0.9,
         ground_memory_m: float = 0.0,
         link_rotation_noise_rad: float = 1.7e-3,
         heading_from_steering: bool = False,
+        bogie_slip_ratio: float = 1.3,
     ) -> None: ...
     def update(
         self,

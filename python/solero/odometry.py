@@ -73,13 +73,14 @@ def run_with_contacts(
     initial_pose: object | None = None,
     min_link_rotation_rad: float = 2e-4,
     min_contact_motion_m: float = 2e-4,
-    min_step_m: float = 4e-3,
+    min_step_m: float = 8e-3,
     ground_change_rad2_per_m: float = 3.0,
-    rolling_noise: float = 0.01,
+    rolling_noise: float = 0.03,
     max_contact_angle_rad: float = 0.9,
     ground_memory_m: float = 0.0,
     link_rotation_noise_rad: float = 1.7e-3,
     heading_from_steering: bool = False,
+    bogie_slip_ratio: float = 1.3,
 ) -> OdometryResult:
     """Odometry over a whole log, in one call into Rust.
 
@@ -103,7 +104,13 @@ def run_with_contacts(
             step (default: the simulator's 12-bit bogie sensors and inclinometer, both ends).
         heading_from_steering: the heading change from the steered front and rear wheels instead of
             the difference of the two bogies (3D-Odometry only; on the full-3D hills run it was
-            worse: 22.8° against 8.8° at the goal, the steered wheels slip sideways).
+            worse: 20.0° against 1.0° at the goal, the steered wheels slip sideways).
+        bogie_slip_ratio: the slip check by redundancy (3D-Odometry only): where the bogies' forward
+            motion over a step exceeds this many times that of the front and rear wheels (plus
+            0.5 mm), the bogie wheels are taken as spinning (a driven wheel that slips over-counts;
+            in a stall on a slope four bogie wheels spin while the front and rear wheels hold), and
+            the step's motion is scaled to the front and rear wheels' and its heading change taken
+            from the steered wheels. 0 turns it off.
 
     Raises:
         InputError: an unknown method, missing streams, mismatched lengths, non-finite readings,
@@ -149,6 +156,7 @@ def run_with_contacts(
         float(ground_memory_m),
         float(link_rotation_noise_rad),
         bool(heading_from_steering),
+        float(bogie_slip_ratio),
     )
     traj = Trajectory(t, out["poses"], name=f"odometry ({method})")
     return OdometryResult(traj, out["contact_angle"], out["contact_updated"])

@@ -77,15 +77,30 @@ def run_sharp_edges(ctx: Context) -> ExperimentResult:
     return ExperimentResult({"heights": rows}, [claim], [figure])
 
 
-def run_full_3d(ctx: Context) -> ExperimentResult:
-    terrain = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
-    waypoints = [(0.6, 0.0), (1.2, 0.1), (1.7, 0.35), (2.1, 0.7)]
-    log = Rover(terrain, seed=ctx.seed).drive(waypoints, speed=0.1, timeout=90)
+FULL_3D_WAYPOINTS = [(0.6, 0.0), (1.2, 0.1), (1.7, 0.35), (2.1, 0.7)]
+FULL_3D_OTHER_TERRAINS = 5  # hills drawn with the next seeds: how far the one run generalises
+
+
+def _full_3d_run(terrain_seed: int, seed: int) -> tuple[object, dict[str, dict[str, float]], dict[str, object]]:
+    terrain = Terrain.hills(seed=terrain_seed, amplitude=0.05, wavelength=0.8, size=6.0)
+    log = Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90)
     trajs = {method: odometry.run(log, method) for method in ("3d", "standard")}
     res = {}
     for method, tr in trajs.items():
         g = ev.goal_error(tr, log.truth)
         res[method] = {k: g[k] for k in ("x", "y", "z", "yaw", "yaw_pct", "path_length", "heading_change")}
+    return log, res, trajs
+
+
+def run_full_3d(ctx: Context) -> ExperimentResult:
+    waypoints = FULL_3D_WAYPOINTS
+    log, res, trajs = _full_3d_run(ctx.seed + 4, ctx.seed)
+    # The same path over other hills: the paper reports one run; these say how typical it is.
+    others = []
+    for k in range(0 if ctx.quick else FULL_3D_OTHER_TERRAINS):
+        other_log, other, _ = _full_3d_run(ctx.seed + 5 + k, ctx.seed)
+        if other_log.meta["completed"]:
+            others.append(other["3d"])
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     truth = log.truth
     for method, colour in (("3d", "tab:green"), ("standard", "tab:red")):
@@ -109,15 +124,42 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
         and r["z"] <= 2 * PAPER_FULL_3D["z"]
         and yaw_pct <= 2 * PAPER_FULL_3D["yaw"]
     )
+    spread = ""
+    summary = {}
+    if others:
+        for axis in ("x", "y", "z", "yaw", "yaw_pct"):
+            values = np.array([o[axis] for o in others], dtype=float)
+            summary[axis] = {"median": float(np.median(values)), "max": float(np.max(values))}
+        passing = sum(
+            o["x"] <= 2 * PAPER_FULL_3D["x"]
+            and o["y"] <= 2 * PAPER_FULL_3D["y"]
+            and o["z"] <= 2 * PAPER_FULL_3D["z"]
+            and o["yaw_pct"] is not None
+            and o["yaw_pct"] <= 2 * PAPER_FULL_3D["yaw"]
+            for o in others
+        )
+        spread = (
+            f"; on {len(others)} other hills, median (worst) εx {summary['x']['median']:.1f} ({summary['x']['max']:.1f}) %, "
+            f"εy {summary['y']['median']:.1f} ({summary['y']['max']:.1f}) %, εz {summary['z']['median']:.1f} ({summary['z']['max']:.1f}) %, "
+            f"εψ {summary['yaw']['median']:.1f}° ({summary['yaw']['max']:.1f}°) = {summary['yaw_pct']['median']:.1f} ({summary['yaw_pct']['max']:.1f}) %, "
+            f"{passing} of {len(others)} within twice the paper's"
+        )
     claim = ClaimResult(
         "S3.full_3d",
         f"3D-Odometry over {r['path_length']:.2f} m: εx {r['x']:.1f} %, εy {r['y']:.1f} %, εz {r['z']:.1f} %, "
         f"εψ {r['yaw']:.1f}° = {yaw_pct:.1f} % of {r['heading_change']:.0f}° turned "
-        f"(standard: {res['standard']['x']:.1f} / {res['standard']['y']:.1f} / {res['standard']['z']:.1f} %); within twice the paper's: {within}",
+        f"(standard: {res['standard']['x']:.1f} / {res['standard']['y']:.1f} / {res['standard']['z']:.1f} %); within twice the paper's: {within}"
+        f"{spread}",
         within,
-        f"Terrain.hills(seed={ctx.seed + 4}, 5 cm, 0.8 m), waypoints {waypoints}, 0.1 m/s, default noise; yaw % of the accumulated heading change.",
+        f"Terrain.hills(seed={ctx.seed + 4}, 5 cm, 0.8 m), waypoints {waypoints}, 0.1 m/s, default noise; yaw % of the accumulated heading change. "
+        f"The claim is the one run, as the paper's; the other hills (seeds {ctx.seed + 5}-{ctx.seed + 4 + FULL_3D_OTHER_TERRAINS}, same path) are reported beside it.",
     )
-    return ExperimentResult({"methods": res, "completed": log.meta["completed"]}, [claim], [figure])
+    metrics = {
+        "methods": res,
+        "completed": log.meta["completed"],
+        "other_terrains": {"runs": others, "summary": summary},
+    }
+    return ExperimentResult(metrics, [claim], [figure])
 
 
 def true_contact_angles(log) -> tuple[np.ndarray, np.ndarray]:

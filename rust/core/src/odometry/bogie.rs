@@ -16,10 +16,12 @@
 //!
 //! When the link does not turn (flat ground, a uniform slope, a bogie straddling a step edge while
 //! it translates) the last line is 0/0, and for small turns it amplifies encoder noise and slip: the
-//! direction of the link's translation is then not observable from one cycle. solero solves the
-//! exact equations when `|k| = |L * dbeta| >= eps` and otherwise lets the link translate along the
-//! ground direction estimated before (a prior, the terrain changing slowly); readings that no rigid
-//! motion fits (a slipping wheel) are treated the same way.
+//! direction of the link's translation is then not observable from one cycle. This function solves
+//! the exact equations when `|k| = |L * dbeta| >= eps` and otherwise lets the link translate along
+//! a given prior direction; readings that no rigid motion fits (a slipping wheel) are treated the
+//! same way. The odometry ([`super::integrate`]) uses the exact solution as one starting point of
+//! its joint estimate of the two wheels' ground directions, which also weighs the prior and the
+//! noise of the readings.
 
 /// The motion of a bogie over one cycle, in the link's frame (along, across).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -6,13 +6,25 @@
 //! rover centre O, `[x, y, z]`, and the change of heading; roll and pitch come from the
 //! inclinometer. The wheel-centre motions also give every wheel's ground contact angle.
 //!
-//! Where a link does not turn (flat ground, a uniform slope) the kinematics cannot observe the
-//! ground's direction under its wheels; each wheel keeps a prior that the kinematics updates where
-//! the link turns. The prior is anchored: once a link has not turned (within
+//! The ground directions under a bogie's two wheels are estimated jointly, as a 2-state filter per
+//! bogie: a random-walk prior; the track (the following wheel rolls where the leading wheel rolled
+//! a link length before, so what the leader met is a measurement of the follower's ground, weighed
+//! by how much the leader's ground changed around that point); and the link's two rigid-body
+//! constraints as the measurement, solved by Gauss-Newton from the prior and from the exact
+//! kinematic solution. Where a link does not turn (flat ground, a uniform slope, a link straddling
+//! a step) the constraints fix only the difference of the two directions, and the common direction
+//! stays with the prior and the track. The prior is anchored: once a link has not turned (within
 //! `ANCHOR_ROTATION_RAD`) over `ANCHOR_WINDOW_LINKS` link lengths of travel, its rear wheel has
 //! rolled where its front wheel rolled, so both lie on one plane parallel to the link, and their
 //! ground direction is set to the link's. Without it, a direction misjudged at an edge, or angle
 //! noise, drove the height on flat ground (2 % of the distance with the simulator's sensors).
+//!
+//! Slip check by redundancy: where the bogies' forward motion exceeds `bogie_slip_ratio` times the
+//! front and rear wheels' (a stall with the bogie wheels spinning), the step's motion is scaled
+//! to the front and rear wheels' and its heading change taken from the steered wheels.
+//!
+//! The heading change about the body's z axis becomes the Euler (z-y-x) heading change with the
+//! pitch change: `dpsi = (r + dtheta sin(phi)) / (cos(theta) cos(phi))`.
 //!
 //! **Standard method**: planar odometry in the plane the inclinometer gives: the mean rolling
 //! distance of the bogie wheels along the body x axis, the heading change from the left/right
@@ -28,7 +40,7 @@ use super::OdometryError;
 use crate::geometry::{quat_from_euler_zyx, wrap_angle};
 use crate::rover::{RoverGeometry, N_WHEELS};
 use crate::Pose;
-use nalgebra::{Isometry3, Matrix3, Translation3, Vector3};
+use nalgebra::{Isometry3, Matrix2, Matrix3, Translation3, Vector2, Vector3};
 
 /// Which odometry.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,6 +100,11 @@ pub struct OdometrySettings {
     pub link_rotation_noise_rad: f64,
     /// Heading change from the steered front and rear wheels instead of the bogies' difference.
     pub heading_from_steering: bool,
+    /// Slip check by redundancy: where the bogies' forward motion exceeds this many times the
+    /// front and rear wheels' (plus half a millimetre), the bogie wheels are taken as spinning
+    /// (a driven wheel that slips over-counts): the step's motion is scaled to the front and rear
+    /// wheels' and its heading change taken from the steered wheels. 0 turns it off; otherwise > 1.
+    pub bogie_slip_ratio: f64,
 }
 
 impl Default for OdometrySettings {
@@ -96,13 +113,14 @@ impl Default for OdometrySettings {
             method: Method::ThreeD,
             min_link_rotation_rad: 2e-4,
             min_contact_motion_m: 2e-4,
-            min_step_m: 4e-3,
+            min_step_m: 8e-3,
             ground_change_rad2_per_m: 3.0,
-            rolling_noise: 0.01,
+            rolling_noise: 0.03,
             max_contact_angle_rad: 0.9,
             ground_memory_m: 0.0,
             link_rotation_noise_rad: 1.7e-3,
             heading_from_steering: false,
+            bogie_slip_ratio: 1.3,
         }
     }
 }
@@ -138,6 +156,14 @@ impl OdometrySettings {
                 name: "ground_memory_m".into(),
                 expected: "a finite value >= 0 (0: off)".into(),
                 got: self.ground_memory_m.to_string(),
+            });
+        }
+        let ratio = self.bogie_slip_ratio;
+        if !(ratio.is_finite() && (ratio == 0.0 || ratio > 1.0)) {
+            return Err(OdometryError::InvalidSetting {
+                name: "bogie_slip_ratio".into(),
+                expected: "0 (off) or a finite value > 1".into(),
+                got: ratio.to_string(),
             });
         }
         Ok(())
@@ -207,14 +233,22 @@ pub struct Odometry {
     contact_angle: [f64; N_WHEELS],
     /// World elevation of the ground tangent under each wheel (rad), the prior of the kinematics.
     ground_elevation: [f64; N_WHEELS],
-    /// Its variance, rad².
-    ground_variance: [f64; N_WHEELS],
+    /// Per bogie, the covariance of the ground elevations under its (rear, front) wheels, rad².
+    ground_cov: [Matrix2<f64>; 2],
     /// Per bogie, (travel, link elevation) over the last stretch of travel: the anchor's window.
     link_history: [std::collections::VecDeque<(f64, f64)>; 2],
     /// Per bogie, the rolling distance travelled so far (committed steps), m.
     bogie_travel: [f64; 2],
     /// Per bogie, this step's (travel, link elevation), taken into the history on commit.
     pending_link: [(f64, f64); 2],
+    /// Per bogie, how far its [rear, front] wheels have rolled (signed), m.
+    bogie_position: [[f64; 2]; 2],
+    /// Per bogie, the track its wheels leave: (position, [rear, front] ground elevation and
+    /// variance) at each committed step over the last two link lengths. The wheel that follows
+    /// rolls where the leading one rolled a link length before.
+    wheel_track: [std::collections::VecDeque<TrackPoint>; 2],
+    /// Per bogie, this step's track point, taken into the track on commit.
+    pending_track: [TrackPoint; 2],
     /// Per bogie, the lowest and highest link elevation in the history.
     link_range: [(f64, f64); 2],
     cycles: usize,
@@ -224,15 +258,115 @@ pub struct Odometry {
     track: f64,
 }
 
-/// Floor of a rolling distance's standard deviation, m (about an encoder count).
+/// Floor of a rolling distance's standard deviation, m.
 const ROLLING_FLOOR_M: f64 = 1e-5;
+/// The slip check's allowance on top of `bogie_slip_ratio`, m per step.
+const BOGIE_EXCESS_FLOOR_M: f64 = 5e-4;
+/// Gauss-Newton iterations of the ground-direction update (it converges in two or three).
+const GROUND_ITERATIONS: usize = 8;
+/// Normalised innovation (chi-square, 2 degrees of freedom, 99 %) above which a turning link's
+/// prior is widened.
+const INNOVATION_GATE: f64 = 9.21;
+/// Correlation of the two wheels' ground directions after an anchor (both set to the link's).
+const ANCHOR_CORRELATION: f64 = 0.9;
 
 /// The anchor's window, in link lengths of travel, and the largest link rotation within it.
 const ANCHOR_WINDOW_LINKS: f64 = 1.05;
 const ANCHOR_ROTATION_RAD: f64 = 0.01;
 
+/// Standard deviation of the ground direction a following wheel meets against the one its leading
+/// wheel met a link length before (their paths part in turns and over side slopes), rad.
+const TRACK_NOISE_RAD: f64 = 0.03;
+/// How far either side of a link length behind the track is read, m.
+const TRACK_WINDOW_M: f64 = 0.01;
+
+/// Where a bogie was along its path and the ground directions under its wheels there.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct TrackPoint {
+    /// [rear, front] wheel's rolling so far, m.
+    position: [f64; 2],
+    /// [rear, front] world ground elevation, rad.
+    elevation: [f64; 2],
+    /// [rear, front] their variances, rad².
+    variance: [f64; 2],
+}
+
 /// (front wheel, rear wheel) of each bogie, left then right.
 const BOGIE_WHEELS: [(usize, usize); 2] = [(1, 3), (2, 4)];
+
+/// One step of a bogie link, for the ground-direction update: the rolling distances of its rear
+/// and front wheels and their standard deviations, its rotation `L dbeta` and its standard
+/// deviation (m), and its world elevation (rad).
+struct LinkStep {
+    d_rear: f64,
+    d_front: f64,
+    rotation: f64,
+    elevation: f64,
+    sigma_rear: f64,
+    sigma_front: f64,
+    sigma_rotation: f64,
+}
+
+/// A MAP estimate of the ground elevations under a link's (rear, front) wheels.
+struct GroundFit {
+    ground: Vector2<f64>,
+    covariance: Matrix2<f64>,
+    /// Prior plus measurement terms of the negative log-posterior at `ground`.
+    cost: f64,
+}
+
+impl LinkStep {
+    /// The constraints' residuals, their Jacobian in the ground elevations, and their noise
+    /// covariance at ground elevations `g` (rear, front).
+    fn residual(&self, g: &Vector2<f64>) -> (Vector2<f64>, Matrix2<f64>, Matrix2<f64>) {
+        let (dr, df) = (self.d_rear, self.d_front);
+        let (ar, af) = (g[0] - self.elevation, g[1] - self.elevation);
+        let h = Vector2::new(
+            df * af.cos() - dr * ar.cos(),
+            df * af.sin() - dr * ar.sin() - self.rotation,
+        );
+        let jac = Matrix2::new(dr * ar.sin(), -df * af.sin(), -dr * ar.cos(), df * af.cos());
+        let (sr, sf) = (self.sigma_rear, self.sigma_front);
+        let noise = Matrix2::from_diagonal(&Vector2::new(
+            (sf * af.cos()).powi(2) + (sr * ar.cos()).powi(2) + ROLLING_FLOOR_M * ROLLING_FLOOR_M,
+            self.sigma_rotation.powi(2)
+                + (sf * af.sin()).powi(2)
+                + (sr * ar.sin()).powi(2)
+                + ROLLING_FLOOR_M * ROLLING_FLOOR_M,
+        ));
+        (h, jac, noise)
+    }
+
+    /// Gauss-Newton (the iterated Kalman update) from `start` for the prior `g0`, `p`.
+    fn map(&self, start: Vector2<f64>, g0: Vector2<f64>, p: &Matrix2<f64>) -> Option<GroundFit> {
+        let p_inv = p.try_inverse()?;
+        let mut g = start;
+        let mut gain = Matrix2::zeros();
+        let mut jac = Matrix2::zeros();
+        for _ in 0..GROUND_ITERATIONS {
+            let (h, j, noise) = self.residual(&g);
+            jac = j;
+            let s_inv = (jac * p * jac.transpose() + noise).try_inverse()?;
+            gain = p * jac.transpose() * s_inv;
+            let next = g0 + gain * (-h - jac * (g0 - g));
+            let converged = (next - g).amax() < 1e-10;
+            g = next;
+            if converged {
+                break;
+            }
+        }
+        let (h, _, noise) = self.residual(&g);
+        let dg = g - g0;
+        let cost = (dg.transpose() * p_inv * dg)[0] + (h.transpose() * noise.try_inverse()? * h)[0];
+        let posterior = (Matrix2::identity() - gain * jac) * p;
+        let covariance = (posterior + posterior.transpose()) * 0.5;
+        (g.iter().all(|x| x.is_finite()) && cost.is_finite()).then_some(GroundFit {
+            ground: g,
+            covariance,
+            cost,
+        })
+    }
+}
 
 fn rotation(roll: f64, pitch: f64, yaw: f64) -> Matrix3<f64> {
     quat_from_euler_zyx(roll, pitch, yaw)
@@ -267,10 +401,13 @@ impl Odometry {
             output_yaw: yaw,
             contact_angle: [0.0; N_WHEELS],
             ground_elevation: [0.0; N_WHEELS],
-            ground_variance: [0.05 * 0.05; N_WHEELS],
+            ground_cov: [Matrix2::identity() * (0.05 * 0.05); 2],
             link_history: Default::default(),
             bogie_travel: [0.0; 2],
             pending_link: [(0.0, 0.0); 2],
+            bogie_position: [[0.0; 2]; 2],
+            wheel_track: Default::default(),
+            pending_track: [TrackPoint::default(); 2],
             link_range: [(f64::INFINITY, f64::NEG_INFINITY); 2],
             cycles: 0,
             link_length,
@@ -337,14 +474,18 @@ impl Odometry {
         // The step from the last committed reading (the key) to this one.
         let key = prev;
         let saved_contacts = self.contact_angle;
-        let saved_ground = (self.ground_elevation, self.ground_variance);
+        let saved_ground = (self.ground_elevation, self.ground_cov);
         let (body_disp, yaw_change, updated) = match self.settings.method {
             Method::ThreeD => self.three_d(&key, r),
             Method::Standard => self.standard(&key, r),
         };
         let (roll_m, pitch_m) = (0.5 * (key.roll + r.roll), 0.5 * (key.pitch + r.pitch));
-        // Body yaw rate to Euler yaw rate.
-        let yaw_new = self.yaw + yaw_change * roll_m.cos() / pitch_m.cos().max(1e-3);
+        // Body yaw rate r to Euler (z-y-x) yaw rate: r = psi' cos(theta) cos(phi) - theta' sin(phi).
+        // On a side slope a pitch change alone turns the body about its own z axis: crossing a
+        // 20° side slope while pitching up by 23° is 8° of body yaw that is no heading change.
+        let d_pitch = r.pitch - key.pitch;
+        let yaw_new = self.yaw
+            + (yaw_change + d_pitch * roll_m.sin()) / (pitch_m.cos() * roll_m.cos()).max(1e-3);
         let r_key = rotation(key.roll, key.pitch, self.yaw);
         let r_new = rotation(r.roll, r.pitch, yaw_new);
         let r_mid = rotation(roll_m, pitch_m, 0.5 * (self.yaw + yaw_new));
@@ -374,6 +515,17 @@ impl Odometry {
             self.last = Some(*r);
             if self.settings.method == Method::ThreeD {
                 for side in 0..2 {
+                    let point = self.pending_track[side];
+                    self.bogie_position[side] = point.position;
+                    let reach = 2.0 * self.link_length[side];
+                    let track = &mut self.wheel_track[side];
+                    track.push_back(point);
+                    while track
+                        .front()
+                        .is_some_and(|p| (p.position[0] - point.position[0]).abs() > reach)
+                    {
+                        track.pop_front();
+                    }
                     let sample = self.pending_link[side];
                     self.bogie_travel[side] = sample.0;
                     let window = ANCHOR_WINDOW_LINKS * self.link_length[side];
@@ -391,7 +543,7 @@ impl Odometry {
             }
         } else {
             self.contact_angle = saved_contacts;
-            (self.ground_elevation, self.ground_variance) = saved_ground;
+            (self.ground_elevation, self.ground_cov) = saved_ground;
         }
         Ok(Step {
             pose,
@@ -463,9 +615,50 @@ impl Odometry {
             } else {
                 0.0
             };
-            for wheel in [rear, front] {
-                self.ground_variance[wheel] += self.settings.ground_change_rad2_per_m * travel;
+            let mut cov = self.ground_cov[side];
+            for (j, wheel) in [rear, front].into_iter().enumerate() {
+                cov[(j, j)] += self.settings.ground_change_rad2_per_m * travel;
                 self.ground_elevation[wheel] += relax * (-pitch_mid - self.ground_elevation[wheel]);
+            }
+            // Track: the following wheel rolls where the leading wheel rolled a link length before;
+            // what the leading wheel met there is a measurement of the ground under the follower.
+            // (Without it, a link straddling a step edge cannot tell which wheel's direction to
+            // keep when it stops turning, and takes the mean of both.)
+            // Both wheels roll the same path, so the follower at its own rolling `s` is where the
+            // leader was at its rolling `s -+ L` (the link length is their offset where they start,
+            // level; features they both cross do not change it).
+            let [pr, pf] = self.bogie_position[side];
+            let position = [pr + d[rear], pf + d[front]];
+            let (follower, leader, behind) = if d[rear] + d[front] >= 0.0 {
+                (0, 1, position[0] - ll)
+            } else {
+                (1, 0, position[1] + ll)
+            };
+            // Where the ground changes within the position's uncertainty (at an edge, where the
+            // two wheels' rolling differs by the climb), what the leader met is uncertain by that
+            // change: the spread over `TRACK_WINDOW_M` either side is added to the variance.
+            let (mut n, mut sum, mut var, mut lo, mut hi) =
+                (0.0, 0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY);
+            for p in self.wheel_track[side].iter().rev() {
+                if (p.position[leader] - behind).abs() <= TRACK_WINDOW_M {
+                    let e = p.elevation[leader];
+                    n += 1.0;
+                    sum += e;
+                    var += p.variance[leader];
+                    lo = lo.min(e);
+                    hi = hi.max(e);
+                }
+            }
+            if n > 0.0 {
+                let wheel = [rear, front][follower];
+                let spread = 0.5 * (hi - lo);
+                let r_track = var / n + TRACK_NOISE_RAD * TRACK_NOISE_RAD + spread * spread;
+                let innovation = sum / n - self.ground_elevation[wheel];
+                let column = cov.column(follower).into_owned();
+                let gain = column / (cov[(follower, follower)] + r_track);
+                self.ground_elevation[rear] += gain[0] * innovation;
+                self.ground_elevation[front] += gain[1] * innovation;
+                cov -= gain * column.transpose();
             }
             // Anchor: a link that has not turned over more than its length of travel has had its
             // rear wheel roll where its front wheel rolled, on one plane with it; the ground under
@@ -483,40 +676,83 @@ impl Odometry {
             if spans && hi - lo < ANCHOR_ROTATION_RAD {
                 for wheel in [rear, front] {
                     self.ground_elevation[wheel] = link_elevation;
-                    self.ground_variance[wheel] = ANCHOR_ROTATION_RAD * ANCHOR_ROTATION_RAD;
                 }
+                let v = ANCHOR_ROTATION_RAD * ANCHOR_ROTATION_RAD;
+                cov = Matrix2::new(v, ANCHOR_CORRELATION * v, ANCHOR_CORRELATION * v, v);
             }
-            // Measure: the kinematic solution, weighted by how well the link rotation conditions it.
-            let (m, solved) = bogie_motion(d[rear], d[front], ll, d_beta, ll * eps_rot, 0.0);
-            let k = (ll * d_beta).abs();
-            if solved && k > 0.0 {
-                let mean = 0.5 * (d[rear].abs() + d[front].abs());
-                let sigma_d = self.settings.rolling_noise * mean + ROLLING_FLOOR_M;
-                let sigma_roll = mean * sigma_d * std::f64::consts::SQRT_2 / k;
-                // the across-link offset is (d_f^2 - d_r^2) / (2 ll dbeta): its relative error is
-                // that of the rotation
-                let offset = 0.5 * (d[front] * d[front] - d[rear] * d[rear]).abs() / k;
-                let sigma_rot = offset * ll * self.settings.link_rotation_noise_rad / k;
-                let sigma_across = sigma_roll.hypot(sigma_rot) + ROLLING_FLOOR_M;
-                let steepest = self.settings.max_contact_angle_rad;
-                for (wheel, dir, dw) in [
-                    (rear, m.direction_rear(min_motion), d[rear]),
-                    (front, m.direction_front(min_motion), d[front]),
-                ] {
-                    let Some(a) = dir else { continue };
-                    if a.abs() > steepest || dw.abs() < min_motion {
-                        continue; // steeper than ground can be: slip
+            // Measure: the rigid link's two constraints on the ground directions a = g - link
+            // elevation under its rear and front wheels,
+            //   d_f cos(a_f) - d_r cos(a_r) = 0        (the link keeps its length)
+            //   d_f sin(a_f) - d_r sin(a_r) = L dbeta  (it turns by the measured rotation),
+            // fused with the prior of both directions jointly (a MAP estimate by Gauss-Newton).
+            // Where the link barely turns, these fix only the difference of the two directions
+            // (the translation's own direction is not observable), and the joint update leaves the
+            // common direction to the prior and the anchor: solving them for each wheel instead
+            // turned rotation noise into directions parallel to the link, a bias wherever a link
+            // straddles a step.
+            let g0 = Vector2::new(self.ground_elevation[rear], self.ground_elevation[front]);
+            let (dr, df) = (d[rear], d[front]);
+            if dr.abs() >= min_motion && df.abs() >= min_motion {
+                let sd = |x: f64| self.settings.rolling_noise * x.abs() + ROLLING_FLOOR_M;
+                let link = LinkStep {
+                    d_rear: dr,
+                    d_front: df,
+                    rotation: ll * d_beta,
+                    elevation: link_elevation,
+                    sigma_rear: sd(dr),
+                    sigma_front: sd(df),
+                    sigma_rotation: ll * self.settings.link_rotation_noise_rad,
+                };
+                // Gauss-Newton from the prior, and from the exact kinematic solution where the link
+                // turned enough to give one: the constraints are far from linear in the directions
+                // (a wheel meeting a face turns its direction by 40° within a step), and from the
+                // prior alone the iteration stops in a local minimum beside the face.
+                // Where the link turns measurably and the prior cannot explain it (a wheel meeting
+                // an edge turns its direction by tens of degrees within a step, which a random
+                // walk does not foresee), the prior is widened until it can: without this the
+                // estimate lags the edge, and the lag is height.
+                let (h0, j0, n0) = link.residual(&g0);
+                if link.rotation.abs() > 3.0 * link.sigma_rotation {
+                    if let Some(s_inv) = (j0 * cov * j0.transpose() + n0).try_inverse() {
+                        let d2 = (h0.transpose() * s_inv * h0)[0];
+                        if d2 > INNOVATION_GATE {
+                            cov *= d2 / 2.0;
+                        }
                     }
-                    let variance = (sigma_across / dw.abs()).powi(2);
-                    let p = self.ground_variance[wheel];
-                    let gain = p / (p + variance);
-                    let measured = a + link_elevation;
-                    self.ground_elevation[wheel] +=
-                        gain * (measured - self.ground_elevation[wheel]);
-                    self.ground_variance[wheel] = (1.0 - gain) * p;
-                    updated[wheel] = gain > 0.5;
                 }
+                let mut best = link.map(g0, g0, &cov);
+                let (m, solved) = bogie_motion(dr, df, ll, d_beta, ll * eps_rot, 0.0);
+                if let (true, Some(a_r), Some(a_f)) = (
+                    solved,
+                    m.direction_rear(min_motion),
+                    m.direction_front(min_motion),
+                ) {
+                    let exact = Vector2::new(a_r + link_elevation, a_f + link_elevation);
+                    if let Some(other) = link.map(exact, g0, &cov) {
+                        if best.as_ref().is_none_or(|b| other.cost < b.cost) {
+                            best = Some(other);
+                        }
+                    }
+                }
+                let steepest = self.settings.max_contact_angle_rad;
+                if let Some(fit) = best.filter(|f| {
+                    (f.ground[0] - link_elevation).abs() <= steepest
+                        && (f.ground[1] - link_elevation).abs() <= steepest
+                }) {
+                    for (j, wheel) in [rear, front].into_iter().enumerate() {
+                        updated[wheel] = fit.covariance[(j, j)] < 0.5 * cov[(j, j)];
+                        self.ground_elevation[wheel] = fit.ground[j];
+                    }
+                    cov = fit.covariance;
+                }
+                // else: no rigid motion of the link fits these readings (a wheel slipping)
             }
+            self.ground_cov[side] = cov;
+            self.pending_track[side] = TrackPoint {
+                position,
+                elevation: [self.ground_elevation[rear], self.ground_elevation[front]],
+                variance: [cov[(0, 0)], cov[(1, 1)]],
+            };
             // The motion: each wheel centre along its estimated ground direction, made rigid (the
             // two across-link components differ by exactly the measured rotation).
             let kk = ll * d_beta;
@@ -544,13 +780,24 @@ impl Odometry {
             0.5 * (prev.steering[1] + r.steering[1]),
         );
         let wheelbase = g.wheel_positions[0].x - g.wheel_positions[5].x;
-        let yaw_change = if self.settings.heading_from_steering {
+        let mut mean = (mids[0] + mids[1]) * 0.5;
+        // Redundancy check: the front and rear wheels' forward rolling against the bogies'. A
+        // driven wheel that slips over-counts; four bogie wheels spinning while the front and rear
+        // wheels hold (a stall on a slope) would otherwise be read as motion and as a turn.
+        let v_fr = 0.5 * (d[0] * sf.cos() + d[5] * sr.cos());
+        let ratio = self.settings.bogie_slip_ratio;
+        let bogies_slip = ratio > 0.0
+            && mean.x.abs() > ratio * v_fr.abs() + BOGIE_EXCESS_FLOOR_M
+            && mean.x * v_fr >= 0.0;
+        if bogies_slip {
+            mean *= v_fr.abs() / mean.x.abs();
+        }
+        let yaw_change = if self.settings.heading_from_steering || bogies_slip {
             (d[0] * sf.sin() - d[5] * sr.sin()) / wheelbase
         } else {
             // The difference of the two bogies along body x; their link midpoints lie at the wheels' y.
             (mids[1].x - mids[0].x) / (self.mid_from_o[0].y - self.mid_from_o[1].y)
         };
-        let mean = (mids[0] + mids[1]) * 0.5;
         // The front and rear wheels' motion in the body frame: O's motion, the body's rotation, and
         // (front) the fork's articulation.
         let rot =
@@ -615,6 +862,171 @@ mod tests {
         }
     }
 
+    /// Exact readings of both bogies rolling over a step `h` high at `x_edge` (level body, front and
+    /// rear wheels rolling what the link midpoint travels), and the midpoint's (x, z) truth.
+    fn over_a_step(
+        g: &RoverGeometry,
+        h: f64,
+        x_edge: f64,
+        length: f64,
+    ) -> (Vec<Reading>, Vec<(f64, f64)>) {
+        let r = g.wheel_radius_m;
+        let ll = (g.wheel_positions[1] - g.wheel_positions[3]).norm();
+        let c = (r * r - (r - h) * (r - h)).sqrt();
+        let z = |x: f64| {
+            if x <= x_edge - c {
+                r
+            } else if x < x_edge {
+                h + (r * r - (x_edge - x) * (x_edge - x)).sqrt()
+            } else {
+                r + h
+            }
+        };
+        let rear_of = |xf: f64| {
+            let zf = z(xf);
+            let (mut lo, mut hi) = (xf - ll, xf);
+            for _ in 0..80 {
+                let m = 0.5 * (lo + hi);
+                let dist = ((xf - m).powi(2) + (zf - z(m)).powi(2)).sqrt();
+                if dist > ll {
+                    lo = m;
+                } else {
+                    hi = m;
+                }
+            }
+            0.5 * (lo + hi)
+        };
+        let (mut readings, mut truth) = (Vec::new(), Vec::new());
+        let (mut sf, mut sr, mut sm) = (0.0, 0.0, 0.0);
+        let mut last: Option<(f64, f64, f64, f64)> = None;
+        let n = (length / 1e-3) as usize;
+        for k in 0..n {
+            let xf = ll * 0.5 + k as f64 * 1e-3;
+            let xr = rear_of(xf);
+            let (zf, zr) = (z(xf), z(xr));
+            let (xm, zm) = (0.5 * (xf + xr), 0.5 * (zf + zr));
+            if let Some((pxf, pxr, pxm, pzm)) = last {
+                sf += (xf - pxf).hypot(zf - z(pxf));
+                sr += (xr - pxr).hypot(zr - z(pxr));
+                sm += (xm - pxm).hypot(zm - pzm);
+            }
+            last = Some((xf, xr, xm, zm));
+            let q = -(zf - zr).atan2(xf - xr);
+            let mut reading = reading(k as f64 * 0.02, sm / r, [q; 2], 0.0);
+            reading.wheel_angle = [sm / r, sf / r, sf / r, sr / r, sr / r, sm / r];
+            readings.push(reading);
+            truth.push((xm, zm));
+        }
+        (readings, truth)
+    }
+
+    #[test]
+    fn a_bogie_climbing_a_step_tracks_its_midpoint_and_keeps_the_lower_wheels_direction() {
+        // Both bogies over steps of 1-2 cm (wheel radius 5.8 cm; higher steps meet the wheel
+        // steeper than `max_contact_angle_rad`): the front wheels climb while the rear wheels roll
+        // on; the link then straddles the edge without turning until the rear wheels climb. Its
+        // midpoint rises by h/2 and then by h/2 again. The joint update must keep the rear wheels'
+        // direction (flat) when the link stops turning, rather than the mean of the climbing and
+        // the flat wheel's; the standard method sees a level body and stays at 0 (an error of h).
+        // Measured: straddling 3-6 % of h/2 high; at the end 10-20 % of h high (the random-walk
+        // prior lags the rear wheels' climb, whose direction falls 45° over 5 cm).
+        let g = shrimp();
+        for h in [0.01, 0.015, 0.02] {
+            let (readings, truth) = over_a_step(&g, h, 0.5, 0.8);
+            // exact readings: the odometry is told so (its defaults allow 3 % slip per step and
+            // 12-bit angle sensors), and solves every millimetre
+            let settings = OdometrySettings {
+                rolling_noise: 0.005,
+                link_rotation_noise_rad: 2e-4,
+                min_step_m: 1e-3,
+                ..Default::default()
+            };
+            let steps = run(&g, settings, Pose::identity(), &readings).unwrap();
+            let z0 = truth[0].1;
+            let worst = steps
+                .iter()
+                .zip(&truth)
+                .map(|(s, (_, z))| (s.pose.translation.vector.z - (z - z0)).abs())
+                .fold(0.0, f64::max);
+            let end = steps.last().unwrap().pose.translation.vector.z;
+            // straddling: the front wheels up, the rear ones not yet at the edge
+            let k = truth.iter().position(|(x, _)| *x >= 0.5 - 0.01).unwrap();
+            let mid = steps[k].pose.translation.vector.z;
+            eprintln!("step {h}: straddling at {mid:.4}, end {end:.4}, worst error {worst:.2e} m");
+            assert!(
+                (mid - 0.5 * h).abs() < 0.05 * h,
+                "h {h}: straddles at {mid}"
+            );
+            assert!((end - h).abs() < 0.25 * h, "h {h}: ends at {end}");
+            assert!(worst < 0.25 * h, "h {h}: worst error {worst}");
+        }
+    }
+
+    #[test]
+    fn pitching_on_a_side_slope_without_turning_changes_the_euler_heading_only_as_the_body_does() {
+        // The body turns about its own y axis only (no rotation about its z axis: all wheels roll
+        // alike), starting rolled by 20°. Its Euler (z-y-x) heading then changes by the integral
+        // of pitch' sin(roll) / (cos(pitch) cos(roll)); dropping that term was 8° of heading error
+        // on the full-3D run's hills.
+        let g = shrimp();
+        let start = Matrix3::from(nalgebra::Rotation3::from_euler_angles(0.35, 0.0, 0.0));
+        let (mut readings, mut truth_yaw) = (Vec::new(), 0.0);
+        for k in 0..200 {
+            let beta = k as f64 * 0.002; // 0.4 rad of pitching in all
+            let rot = start * Matrix3::from(nalgebra::Rotation3::from_euler_angles(0.0, beta, 0.0));
+            let (roll, pitch, yaw) = nalgebra::Rotation3::from_matrix_unchecked(rot).euler_angles();
+            truth_yaw = yaw;
+            let mut r = reading(k as f64 * 0.02, k as f64 * 0.01, [-pitch; 2], pitch);
+            r.roll = roll;
+            readings.push(r);
+        }
+        assert!(
+            truth_yaw.abs() > 0.1,
+            "the case must turn the Euler heading: {truth_yaw}"
+        );
+        for method in [Method::ThreeD, Method::Standard] {
+            let s = OdometrySettings {
+                method,
+                ..Default::default()
+            };
+            let steps = run(&g, s, Pose::identity(), &readings).unwrap();
+            let yaw = crate::geometry::euler_zyx_from_quat(&steps.last().unwrap().pose.rotation).z;
+            assert!(
+                (yaw - truth_yaw).abs() < 2e-3,
+                "{method:?}: {yaw} vs {truth_yaw}"
+            );
+        }
+    }
+
+    #[test]
+    fn spinning_bogie_wheels_are_read_through_the_front_and_rear_wheels() {
+        // A stall on a slope: the four bogie wheels spin (the left ones faster) while the front and
+        // rear wheels roll 1 mm per cycle. Without the check the odometry reads 5-6 mm per cycle
+        // and a turn; with it, the front and rear wheels' motion and no turn.
+        let g = shrimp();
+        let r = g.wheel_radius_m;
+        let readings: Vec<Reading> = (0..100)
+            .map(|k| {
+                let mut reading = reading(k as f64 * 0.02, 0.0, [0.0; 2], 0.0);
+                let k = k as f64;
+                reading.wheel_angle = [1e-3, 6e-3, 5e-3, 6e-3, 5e-3, 1e-3].map(|d| k * d / r);
+                reading
+            })
+            .collect();
+        for (ratio, expect_x, expect_turn) in [(1.3, 0.099, false), (0.0, 0.54, true)] {
+            let s = OdometrySettings {
+                bogie_slip_ratio: ratio,
+                ..Default::default()
+            };
+            let steps = run(&g, s, Pose::identity(), &readings).unwrap();
+            let last = steps.last().unwrap().pose;
+            let yaw = crate::geometry::euler_zyx_from_quat(&last.rotation).z;
+            let x = last.translation.vector.x;
+            assert!((x - expect_x).abs() < 0.02, "ratio {ratio}: x {x}");
+            assert_eq!(yaw.abs() > 0.05, expect_turn, "ratio {ratio}: yaw {yaw}");
+        }
+    }
+
     #[test]
     fn a_body_pitched_over_level_bogies_stays_at_its_height() {
         // The chassis pitched nose-down by 2°, the bogie links level (bogie angle -2°): the ground
@@ -650,6 +1062,7 @@ mod tests {
                     odo.ground_elevation[front] = 0.2;
                     odo.ground_elevation[rear] = 0.2;
                 }
+                odo.ground_cov = [Matrix2::identity() * 1e-6; 2];
             }
             heights.push((k as f64 * 0.01 * r, step.pose.translation.vector.z));
         }
