@@ -31,22 +31,36 @@ def _profile_rms(traj, truth) -> dict[str, float]:
     return {"x": float(np.sqrt(np.mean(e[:, 0] ** 2))), "z": float(np.sqrt(np.mean(e[:, 2] ** 2)))}
 
 
+SHARP_EDGE_RUNS = 3  # sensor-noise seeds per height: one inclinometer bias alone moves z by 2 mm/m
+
+
 def run_sharp_edges(ctx: Context) -> ExperimentResult:
     # Heights the rover crosses with its default controller (6-10 cm blocks stop its rear wheel: #5).
     heights = [0.03, 0.116] if ctx.quick else [0.02, 0.035, 0.05, 0.116, 0.13]
+    seeds = [ctx.seed] if ctx.quick else [ctx.seed + k for k in range(SHARP_EDGE_RUNS)]
     rows, profiles = [], []
     for h in heights:
-        log = Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80)
-        row = {"height_m": h, "completed": log.meta["completed"]}
-        trajs = {}
+        runs = []
+        for seed in seeds:
+            log = Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=seed).drive([(1.8, 0.0)], speed=0.1, timeout=80)
+            run = {"seed": seed, "completed": log.meta["completed"]}
+            trajs = {}
+            for method in ("3d", "standard"):
+                tr = odometry.run(log, method)
+                trajs[method] = tr
+                g = ev.goal_error(tr, log.truth)
+                rms = _profile_rms(tr, log.truth)
+                run[method] = {"goal_x_pct": g["x"], "goal_z_pct": g["z"], "rms_x_m": rms["x"], "rms_z_m": rms["z"]}
+            runs.append(run)
+            if seed == seeds[0]:
+                profiles.append((h, log.truth, trajs))
+        done = [r for r in runs if r["completed"]]
+        row = {"height_m": h, "completed": len(done) == len(runs), "runs": runs}
         for method in ("3d", "standard"):
-            tr = odometry.run(log, method)
-            trajs[method] = tr
-            g = ev.goal_error(tr, log.truth)
-            rms = _profile_rms(tr, log.truth)
-            row[method] = {"goal_x_pct": g["x"], "goal_z_pct": g["z"], "rms_x_m": rms["x"], "rms_z_m": rms["z"]}
+            row[method] = {
+                k: float(np.mean([r[method][k] for r in done])) if done else float("nan") for k in runs[0][method]
+            }
         rows.append(row)
-        profiles.append((h, log.truth, trajs))
     fig, axes = plt.subplots(len(profiles), 1, figsize=(7, 2.3 * len(profiles)), squeeze=False)
     for ax, (h, truth, trajs) in zip(axes[:, 0], profiles, strict=True):
         ax.plot(truth.positions[:, 0], truth.positions[:, 2], "k", label="truth")
@@ -61,8 +75,16 @@ def run_sharp_edges(ctx: Context) -> ExperimentResult:
     better = all(
         r["3d"]["rms_x_m"] < r["standard"]["rms_x_m"] and r["3d"]["rms_z_m"] < r["standard"]["rms_z_m"] for r in valid
     )
-    gaps = [r["standard"]["rms_x_m"] - r["3d"]["rms_x_m"] for r in valid]
-    growing = all(b >= a for a, b in itertools.pairwise(gaps))
+    # The x gap per height (standard minus 3D), its mean over the noise seeds and the standard error
+    # of that mean. "Grows" allows a step down within twice the standard error of the difference:
+    # a decrease the sensor noise alone produces is no evidence that the gap shrinks.
+    per_run = [
+        np.array([q["standard"]["rms_x_m"] - q["3d"]["rms_x_m"] for q in r["runs"] if q["completed"]]) for r in valid
+    ]
+    gaps = [float(g.mean()) for g in per_run]
+    errors = [float(g.std(ddof=1) / np.sqrt(len(g))) if len(g) > 1 else 0.0 for g in per_run]
+    strictly = all(b >= a for a, b in itertools.pairwise(gaps))
+    growing = all(gaps[k + 1] >= gaps[k] - 2 * float(np.hypot(errors[k], errors[k + 1])) for k in range(len(gaps) - 1))
     text = "; ".join(
         f"{r['height_m'] * 100:.1f} cm: RMS x {r['3d']['rms_x_m'] * 1e3:.0f}/{r['standard']['rms_x_m'] * 1e3:.0f} mm, "
         f"z {r['3d']['rms_z_m'] * 1e3:.0f}/{r['standard']['rms_z_m'] * 1e3:.0f} mm"
@@ -70,11 +92,14 @@ def run_sharp_edges(ctx: Context) -> ExperimentResult:
     )
     claim = ClaimResult(
         "S3.sharp_edges",
-        f"3D/standard profile errors — {text}; 3D better in x and z everywhere: {better}; x gap grows with height: {growing}",
+        f"3D/standard profile errors — {text}; 3D better in x and z everywhere: {better}; x gap "
+        f"{' / '.join(f'{g * 1e3:.1f}±{e * 1e3:.1f}' for g, e in zip(gaps, errors, strict=True))} mm grows with height "
+        f"(within twice its standard error): {growing} (strictly: {strictly})",
         better and growing,
-        "Terrain.steps(block 0.5 m long at x = 0.6 m), 1.8 m at 0.1 m/s, default sensor noise, profile RMS against the truth.",
+        f"Terrain.steps(block 0.5 m long at x = 0.6 m), 1.8 m at 0.1 m/s, default sensor noise; profile RMS against the truth, "
+        f"the mean of {len(seeds)} runs with sensor-noise seeds {seeds[0]}-{seeds[-1]} per height (profiles: seed {seeds[0]}).",
     )
-    return ExperimentResult({"heights": rows}, [claim], [figure])
+    return ExperimentResult({"heights": rows, "x_gap_m": gaps, "x_gap_se_m": errors}, [claim], [figure])
 
 
 FULL_3D_WAYPOINTS = [(0.6, 0.0), (1.2, 0.1), (1.7, 0.35), (2.1, 0.7)]
