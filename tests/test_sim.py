@@ -197,6 +197,28 @@ def test_bad_waypoints_and_commands():
         rover.drive([(1.0, 0.0)], speed=-1)
     with pytest.raises(InputError, match="finite"):
         rover.step(float("inf"), 0.0)
+    with pytest.raises(InputError, match="run_out"):
+        rover.drive([(1.0, 0.0)], run_out=-0.5)
+    with pytest.raises(InputError, match="run_out"):
+        rover.drive([(1.0, 0.0), (1.0, 0.0)], run_out=0.7)
+
+
+def test_a_run_out_past_the_goal_ends_the_run_without_the_homing_turn():
+    # Aimed at the goal itself, pure pursuit turns at its curvature limit once a small lateral offset
+    # meets a goal inside its look-ahead; aimed 0.7 m past it, the run ends on passing the goal with
+    # the steering straight and at cruise speed.
+    waypoints = [(0.5, 0.0), (1.0, 0.1)]
+    curvature = {}
+    for run_out in (0.0, 0.7):
+        log = Rover(Terrain.flat(0.8, size=4.0), seed=0).drive(waypoints, speed=0.1, run_out=run_out)
+        assert log.meta["completed"], log.meta["reason"]
+        last = log.commands.t > log.commands.t[-1] - 2.0
+        curvature[run_out] = float(np.max(np.abs(log.commands.curvature[last])))
+        end = log.truth.positions[-1, :2]
+        leg = np.array([0.5, 0.1]) / np.hypot(0.5, 0.1)
+        print(f"run-out {run_out}: end {end.round(3)}, largest curvature over the last 2 s {curvature[run_out]:.2f} /m")
+        assert float((end - [1.0, 0.1]) @ leg) > -0.05
+    assert curvature[0.7] < 0.5 * curvature[0.0]
 
 
 class NaNController(WheelSpeedPI):

@@ -482,7 +482,10 @@ class PredictiveController:
 
         self._geometry = geometry
         self._optimizer = TorqueOptimizer(geometry, variant=self.variant)
-        self._odometry = Odometry(geometry, "3d")
+        # Contact angles for control: a kinematic step every 4 mm (the odometry's default, 8 mm,
+        # trades their latency for precision in the pose; at a 16 cm step the controller needs
+        # them within a wheel's first centimetres up the face: with 8 mm it stalled there).
+        self._odometry = Odometry(geometry, "3d", min_step_m=4e-3)
         self._integral = 0.0
         self._last_error: float | None = None
         self._speed = 0.0

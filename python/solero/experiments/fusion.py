@@ -27,6 +27,7 @@ from scipy.stats import chi2
 from .. import fusion, odometry, vision
 from ..sim import Rover, Terrain
 from . import ClaimResult, Context, Experiment, ExperimentResult, register
+from .odometry import FULL_3D_WAYPOINTS, RUN_OUT_M
 
 FUSED = ("imu", "inclinometer", "odometry")
 PAPER_FINAL_PCT = 0.4
@@ -58,12 +59,14 @@ def _summary(final_m: float, profile: np.ndarray, length: float) -> dict:
 
 
 def _edge_log(height: float, seed: int):
-    return Rover(Terrain.steps([height], [0.6], lengths=0.5), seed=seed).drive([(1.8, 0.0)], speed=0.1, timeout=80)
+    return Rover(Terrain.steps([height], [0.6], lengths=0.5), seed=seed).drive(
+        [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
+    )
 
 
 def _hills_log(seed: int):
     terrain = Terrain.hills(seed=seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
-    return Rover(terrain, seed=seed).drive([(0.6, 0.0), (1.2, 0.1), (1.7, 0.35), (2.1, 0.7)], speed=0.1, timeout=90)
+    return Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M)
 
 
 def run_imu_odometry(ctx: Context) -> ExperimentResult:

@@ -32,6 +32,9 @@ def _profile_rms(traj, truth) -> dict[str, float]:
 
 
 SHARP_EDGE_RUNS = 3  # sensor-noise seeds per height: one inclinometer bias alone moves z by 2 mm/m
+# Every run aims this far past its goal: aimed at the goal itself, pure pursuit ends in a turn at its
+# curvature limit (``Rover.drive``); the traverses of Figs. 3-4 are straight or gently curved.
+RUN_OUT_M = 0.7
 
 
 def run_sharp_edges(ctx: Context) -> ExperimentResult:
@@ -42,7 +45,9 @@ def run_sharp_edges(ctx: Context) -> ExperimentResult:
     for h in heights:
         runs = []
         for seed in seeds:
-            log = Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=seed).drive([(1.8, 0.0)], speed=0.1, timeout=80)
+            log = Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=seed).drive(
+                [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
+            )
             run = {"seed": seed, "completed": log.meta["completed"]}
             trajs = {}
             for method in ("3d", "standard"):
@@ -108,7 +113,7 @@ FULL_3D_OTHER_TERRAINS = 5  # hills drawn with the next seeds: how far the one r
 
 def _full_3d_run(terrain_seed: int, seed: int) -> tuple[object, dict[str, dict[str, float]], dict[str, object]]:
     terrain = Terrain.hills(seed=terrain_seed, amplitude=0.05, wavelength=0.8, size=6.0)
-    log = Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90)
+    log = Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M)
     trajs = {method: odometry.run(log, method) for method in ("3d", "standard")}
     res = {}
     for method, tr in trajs.items():
@@ -205,7 +210,7 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         terrains["hills"] = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
     rows = {}
     for name, terrain in terrains.items():
-        log = Rover(terrain, seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80)
+        log = Rover(terrain, seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M)
         est = odometry.run_with_contacts(log, "3d").contact_angle
         true, valid = true_contact_angles(log)
         rows[name] = {

@@ -132,15 +132,6 @@ def pi_torque(
 class PurePursuit:
     """Follows a polyline of waypoints (world x, y) with pure-pursuit steering.
 
-    The path runs from where the rover is at the first :meth:`command` through the waypoints, and
-    on past the last one along its segment's direction. The rover steers toward the point one
-    ``lookahead`` ahead of its own projection on the path, so the look-ahead point slides along
-    the segments (corners are rounded at a radius set by the look-ahead) and never collapses onto
-    the goal: aiming at the goal itself, the curvature ``2 sin(a) / d`` grows as the distance
-    ``d`` shrinks, and a few centimetres of lateral offset turned into a 0.5 m-radius hook at the
-    curvature limit over the last 0.3 m. The run ends when the rover's projection passes the
-    goal, or within ``goal_tolerance`` of it.
-
     Args:
         waypoints: ``(K, 2)`` world positions, metres; the path starts at the rover's start.
         speed: cruise speed of O, m/s (the paper: under 0.2 m/s in rough terrain).
@@ -161,76 +152,41 @@ class PurePursuit:
         wp = float_array(waypoints, "waypoints", (None, 2), min_rows=1)
         if not (isinstance(speed, (int, float)) and math.isfinite(speed) and 0 < speed <= 0.5):
             raise InputError(f"speed: expected a speed in (0, 0.5] m/s, got {speed!r}")
-        for name, value in (
-            ("lookahead", lookahead),
-            ("max_curvature", max_curvature),
-            ("goal_tolerance", goal_tolerance),
-        ):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InputError(f"{name}: expected a number > 0, got {value!r}")
         self.waypoints = wp
         self.speed = float(speed)
         self.lookahead = float(lookahead)
         self.max_curvature = float(max_curvature)
         self.goal_tolerance = float(goal_tolerance)
-        self._path: np.ndarray | None = None  # (M, 2) vertices, the run-out last
-        self._arc = np.zeros(0)  # arc length at each vertex
-        self._goal_arc = 0.0
         self._segment = 0
-        self._progress = 0.0
-
-    def _build(self, x: float, y: float) -> None:
-        pts = [np.array([x, y])]
-        for p in self.waypoints:
-            if math.hypot(*(p - pts[-1])) > 1e-9:
-                pts.append(np.asarray(p, dtype=float))
-        if len(pts) == 1:  # the goal is where the rover stands
-            pts.append(pts[0] + np.array([1e-9, 0.0]))
-        direction = (pts[-1] - pts[-2]) / math.hypot(*(pts[-1] - pts[-2]))
-        pts.append(pts[-1] + 2 * self.lookahead * direction)  # the run-out past the goal
-        self._path = np.array(pts)
-        self._arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self._path, axis=0), axis=1))])
-        self._goal_arc = float(self._arc[-2])
-
-    def _project(self, x: float, y: float) -> float:
-        """Arc length of the rover's projection on the path: the closest point on the segments from
-        the current one to those starting within a look-ahead of it (never backwards)."""
-        path, arc = self._path, self._arc
-        best, best_d = self._progress, math.inf
-        for k in range(self._segment, len(path) - 1):
-            if arc[k] > self._progress + self.lookahead:
-                break
-            a, b = path[k], path[k + 1]
-            seg = b - a
-            length2 = float(seg @ seg)
-            u = 0.0 if length2 == 0 else float(np.clip(((x - a[0]) * seg[0] + (y - a[1]) * seg[1]) / length2, 0, 1))
-            px, py = a + u * seg
-            d = math.hypot(x - px, y - py)
-            if d < best_d:
-                best_d, best, self._segment = d, arc[k] + u * math.sqrt(length2), k
-        self._progress = max(self._progress, best)
-        return self._progress
-
-    def _point_at(self, s: float) -> np.ndarray:
-        k = int(np.clip(np.searchsorted(self._arc, s, side="right") - 1, 0, len(self._arc) - 2))
-        a, b = self._path[k], self._path[k + 1]
-        length = self._arc[k + 1] - self._arc[k]
-        u = 1.0 if length == 0 else min((s - self._arc[k]) / length, 1.0)
-        return a + u * (b - a)
+        self._closest = math.inf
 
     def command(self, x: float, y: float, yaw: float) -> tuple[float, float, bool]:
         """``(speed, curvature, done)`` for the rover at world ``(x, y)`` heading ``yaw``."""
-        if self._path is None:
-            self._build(x, y)
-        goal = self.waypoints[-1]
+        wp = self.waypoints
+        goal = wp[-1]
         dist_goal = math.hypot(goal[0] - x, goal[1] - y)
-        s = self._project(x, y)
-        if dist_goal < self.goal_tolerance or s >= self._goal_arc:
+        last = len(wp) - 1
+        # Past the goal along the last segment's direction also ends the run.
+        if last >= 1:
+            d = wp[last] - wp[last - 1]
+            passed = np.dot([x - goal[0], y - goal[1]], d) > 0 and self._segment >= last - 1 and dist_goal < 0.3
+        else:
+            passed = False
+        # Close to the goal and no longer getting closer (it lies inside the turning circle) ends it too.
+        receding = dist_goal < 4 * self.goal_tolerance + 0.05 and dist_goal > self._closest + 1e-4
+        self._closest = min(self._closest, dist_goal)
+        if dist_goal < self.goal_tolerance or passed or receding:
             return 0.0, 0.0, True
-        target = self._point_at(s + self.lookahead)
+        # Advance along the polyline to the first point a lookahead away.
+        target = goal
+        for k in range(self._segment, len(wp)):
+            if math.hypot(wp[k][0] - x, wp[k][1] - y) >= self.lookahead:
+                target = wp[k]
+                break
+            self._segment = min(k, last)
         dx, dy = target[0] - x, target[1] - y
         alpha = math.atan2(dy, dx) - yaw
         ld = max(math.hypot(dx, dy), 1e-6)
         curvature = float(np.clip(2 * math.sin(alpha) / ld, -self.max_curvature, self.max_curvature))
-        speed = self.speed * min(1.0, (self._goal_arc - s) / 0.1 + 0.3)
+        speed = self.speed * min(1.0, dist_goal / 0.1 + 0.3)
         return speed, curvature, False

@@ -579,21 +579,45 @@ class Rover:
         return float(p[0]), float(p[1]), yaw
 
     def drive(
-        self, waypoints: object, speed: float = 0.1, *, timeout: float | None = None, progress: bool = False
+        self,
+        waypoints: object,
+        speed: float = 0.1,
+        *,
+        timeout: float | None = None,
+        progress: bool = False,
+        run_out: float = 0.0,
     ) -> SensorLog:
         """Drive through ``waypoints`` (``(K, 2)`` world x, y in metres) at ``speed`` (m/s) and return
         the log. The run ends at the last waypoint, or at ``timeout`` seconds (default: twice the
         path length over the speed, plus 20 s); ``log.meta["completed"]`` says which.
 
+        ``run_out`` (m): the path follower aims that far past the last waypoint, along the last leg,
+        and the run ends as the rover passes the last waypoint (crosses the line through it square
+        to the last leg), at cruise speed. Aimed at the last waypoint itself (``run_out=0``), pure
+        pursuit homes onto it: once the goal is inside its look-ahead the curvature ``2 sin(a) / d``
+        grows as the distance ``d`` shrinks, and a few centimetres of lateral offset become a turn
+        at the curvature limit over the last 0.3 m.
+
         Raises:
-            InputError: waypoints that are not finite ``(K, 2)``, or off the terrain.
+            InputError: waypoints that are not finite ``(K, 2)``, or off the terrain; a negative run-out.
             SimulationError: the physics diverged or the controller returned NaN.
         """
         wp = float_array(waypoints, "waypoints", (None, 2), min_rows=1)
         for i, (x, y) in enumerate(wp):
             if not self.terrain.contains(x, y, margin=0.4):
                 raise InputError(f"waypoints[{i}] = ({x:g}, {y:g}) is off the terrain (keep 0.4 m from its edge)")
-        follower = PurePursuit(wp, speed, goal_tolerance=0.01)
+        if not (isinstance(run_out, (int, float)) and math.isfinite(run_out) and run_out >= 0):
+            raise InputError(f"run_out: expected a distance >= 0 m, got {run_out!r}")
+        goal, leg = wp[-1], None
+        if run_out > 0:
+            before = wp[-2] if len(wp) > 1 else np.array(self.true_pose()[:2])
+            length = float(np.linalg.norm(goal - before))
+            if length < 1e-6:
+                raise InputError("run_out: the last leg has no direction (the last two waypoints coincide)")
+            leg = (goal - before) / length
+            follower = PurePursuit(np.vstack([wp, goal + run_out * leg]), speed)
+        else:
+            follower = PurePursuit(wp, speed, goal_tolerance=0.01)
         x0, y0, _ = self.true_pose()
         path = float(np.sum(np.linalg.norm(np.diff(np.vstack([[x0, y0], wp]), axis=0), axis=1)))
         limit = timeout if timeout is not None else 2 * path / speed + 20.0
@@ -607,8 +631,15 @@ class Rover:
             bar = tqdm(total=round(limit, 1), unit="s", desc="simulating")
         done = False
         while self._now() + period < limit:
-            v, k, done = follower.command(*self.true_pose())
-            if done:
+            x, y, yaw = self.true_pose()
+            if leg is not None:
+                offset = np.array([x, y]) - goal
+                done = float(offset @ leg) >= 0 and float(np.linalg.norm(offset)) < 0.5
+                if done:
+                    break
+            v, k, finished = follower.command(x, y, yaw)
+            if finished and leg is None:
+                done = True
                 break
             self.step(v, k)
             if bar is not None:

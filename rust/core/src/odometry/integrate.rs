@@ -637,7 +637,7 @@ impl Odometry {
             // Where the ground changes within the position's uncertainty (at an edge, where the
             // two wheels' rolling differs by the climb), what the leader met is uncertain by that
             // change: the spread over `TRACK_WINDOW_M` either side is added to the variance.
-            let (mut n, mut sum, mut var, mut lo, mut hi) =
+            let (mut n, mut sum, mut var, mut low, mut high) =
                 (0.0, 0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY);
             for p in self.wheel_track[side].iter().rev() {
                 if (p.position[leader] - behind).abs() <= TRACK_WINDOW_M {
@@ -645,13 +645,13 @@ impl Odometry {
                     n += 1.0;
                     sum += e;
                     var += p.variance[leader];
-                    lo = lo.min(e);
-                    hi = hi.max(e);
+                    low = low.min(e);
+                    high = high.max(e);
                 }
             }
             if n > 0.0 {
                 let wheel = [rear, front][follower];
-                let spread = 0.5 * (hi - lo);
+                let spread = 0.5 * (high - low);
                 let r_track = var / n + TRACK_NOISE_RAD * TRACK_NOISE_RAD + spread * spread;
                 let innovation = sum / n - self.ground_elevation[wheel];
                 let column = cov.column(follower).into_owned();
@@ -703,14 +703,9 @@ impl Odometry {
                     sigma_front: sd(df),
                     sigma_rotation: ll * self.settings.link_rotation_noise_rad,
                 };
-                // Gauss-Newton from the prior, and from the exact kinematic solution where the link
-                // turned enough to give one: the constraints are far from linear in the directions
-                // (a wheel meeting a face turns its direction by 40° within a step), and from the
-                // prior alone the iteration stops in a local minimum beside the face.
                 // Where the link turns measurably and the prior cannot explain it (a wheel meeting
                 // an edge turns its direction by tens of degrees within a step, which a random
-                // walk does not foresee), the prior is widened until it can: without this the
-                // estimate lags the edge, and the lag is height.
+                // walk does not foresee), the prior is widened until it can.
                 let (h0, j0, n0) = link.residual(&g0);
                 if link.rotation.abs() > 3.0 * link.sigma_rotation {
                     if let Some(s_inv) = (j0 * cov * j0.transpose() + n0).try_inverse() {
@@ -720,6 +715,9 @@ impl Odometry {
                         }
                     }
                 }
+                // Gauss-Newton from the prior, and from the exact kinematic solution where the link
+                // turned enough to give one: the constraints are far from linear in the directions,
+                // and from the prior alone the iteration can stop in a local minimum beside a face.
                 let mut best = link.map(g0, g0, &cov);
                 let (m, solved) = bogie_motion(dr, df, ll, d_beta, ll * eps_rot, 0.0);
                 if let (true, Some(a_r), Some(a_f)) = (
@@ -756,9 +754,21 @@ impl Odometry {
             // The motion: each wheel centre along its estimated ground direction, made rigid (the
             // two across-link components differ by exactly the measured rotation).
             let kk = ll * d_beta;
-            let s_rear = d[rear] * (self.ground_elevation[rear] - link_elevation).sin();
-            let s_front = d[front] * (self.ground_elevation[front] - link_elevation).sin();
-            let mid = 0.5 * (s_rear + s_front);
+            let (a_rear, a_front) = (
+                self.ground_elevation[rear] - link_elevation,
+                self.ground_elevation[front] - link_elevation,
+            );
+            let s_rear = d[rear] * a_rear.sin();
+            let s_front = d[front] * a_front.sin();
+            // Each wheel's across motion with the measured rotation gives the midpoint's; the better
+            // known wheel weighs more (a wheel meeting an edge or dropping off one is the uncertain
+            // one, and the link turns about the other). Equal weights had the midpoint follow the
+            // uncertain wheel's lagging direction: 17 against the standard method's 14 mm of z RMS
+            // over the 5 cm block.
+            let var_r = (d[rear] * a_rear.cos()).powi(2) * cov[(0, 0)] + ROLLING_FLOOR_M.powi(2);
+            let var_f = (d[front] * a_front.cos()).powi(2) * cov[(1, 1)] + ROLLING_FLOOR_M.powi(2);
+            let mid = ((s_rear + 0.5 * kk) / var_r + (s_front - 0.5 * kk) / var_f)
+                / (1.0 / var_r + 1.0 / var_f);
             let (sr, sf) = (mid - 0.5 * kk, mid + 0.5 * kk);
             let c2 = 0.5 * ((d[rear] * d[rear] - sr * sr) + (d[front] * d[front] - sf * sf));
             let sign = if d[rear] + d[front] < 0.0 { -1.0 } else { 1.0 };
@@ -928,7 +938,7 @@ mod tests {
         // midpoint rises by h/2 and then by h/2 again. The joint update must keep the rear wheels'
         // direction (flat) when the link stops turning, rather than the mean of the climbing and
         // the flat wheel's; the standard method sees a level body and stays at 0 (an error of h).
-        // Measured: straddling 3-6 % of h/2 high; at the end 10-20 % of h high (the random-walk
+        // Measured: straddling 2-4 % of h/2 high; at the end 10-19 % of h high (the random-walk
         // prior lags the rear wheels' climb, whose direction falls 45° over 5 cm).
         let g = shrimp();
         for h in [0.01, 0.015, 0.02] {
