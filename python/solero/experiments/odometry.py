@@ -77,7 +77,8 @@ def run_sharp_edges(ctx: Context) -> ExperimentResult:
     axes[0, 0].legend(fontsize=8)
     figure = ctx.save_figure(fig, "odometry_sharp_edges", dpi=100)
     valid = [r for r in rows if r["completed"]]
-    better = all(
+    # every height must have completed all its runs: a claim over the heights that happened to finish is none
+    better = len(valid) == len(rows) and all(
         r["3d"]["rms_x_m"] < r["standard"]["rms_x_m"] and r["3d"]["rms_z_m"] < r["standard"]["rms_z_m"] for r in valid
     )
     # The x gap per height (standard minus 3D), its mean over the noise seeds and the standard error
@@ -88,8 +89,10 @@ def run_sharp_edges(ctx: Context) -> ExperimentResult:
     ]
     gaps = [float(g.mean()) for g in per_run]
     errors = [float(g.std(ddof=1) / np.sqrt(len(g))) if len(g) > 1 else 0.0 for g in per_run]
-    strictly = all(b >= a for a, b in itertools.pairwise(gaps))
-    growing = all(gaps[k + 1] >= gaps[k] - 2 * float(np.hypot(errors[k], errors[k + 1])) for k in range(len(gaps) - 1))
+    strictly = len(gaps) >= 2 and all(b >= a for a, b in itertools.pairwise(gaps))
+    growing = len(gaps) >= 2 and all(
+        gaps[k + 1] >= gaps[k] - 2 * float(np.hypot(errors[k], errors[k + 1])) for k in range(len(gaps) - 1)
+    )
     text = "; ".join(
         f"{r['height_m'] * 100:.1f} cm: RMS x {r['3d']['rms_x_m'] * 1e3:.0f}/{r['standard']['rms_x_m'] * 1e3:.0f} mm, "
         f"z {r['3d']['rms_z_m'] * 1e3:.0f}/{r['standard']['rms_z_m'] * 1e3:.0f} mm"

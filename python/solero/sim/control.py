@@ -160,6 +160,12 @@ class PurePursuit:
         self._segment = 0
         self._closest = math.inf
 
+    @property
+    def segment(self) -> int:
+        """Index of the waypoint the follower has advanced to (it moves on once a waypoint is
+        within the look-ahead)."""
+        return self._segment
+
     def command(self, x: float, y: float, yaw: float) -> tuple[float, float, bool]:
         """``(speed, curvature, done)`` for the rover at world ``(x, y)`` heading ``yaw``."""
         wp = self.waypoints

@@ -13,6 +13,7 @@ Sensor readings are stamped with the time of the physics state they were compute
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -606,14 +607,19 @@ class Rover:
         for i, (x, y) in enumerate(wp):
             if not self.terrain.contains(x, y, margin=0.4):
                 raise InputError(f"waypoints[{i}] = ({x:g}, {y:g}) is off the terrain (keep 0.4 m from its edge)")
-        if not (isinstance(run_out, (int, float)) and math.isfinite(run_out) and run_out >= 0):
+        if not (
+            isinstance(run_out, numbers.Real)
+            and not isinstance(run_out, bool)
+            and math.isfinite(run_out)
+            and run_out >= 0
+        ):
             raise InputError(f"run_out: expected a distance >= 0 m, got {run_out!r}")
         goal, leg = wp[-1], None
         if run_out > 0:
             before = wp[-2] if len(wp) > 1 else np.array(self.true_pose()[:2])
             length = float(np.linalg.norm(goal - before))
             if length < 1e-6:
-                raise InputError("run_out: the last leg has no direction (the last two waypoints coincide)")
+                raise InputError("run_out: the last leg has no length (its two ends, waypoints or the start, coincide)")
             leg = (goal - before) / length
             follower = PurePursuit(np.vstack([wp, goal + run_out * leg]), speed)
         else:
@@ -632,14 +638,15 @@ class Rover:
         done = False
         while self._now() + period < limit:
             x, y, yaw = self.true_pose()
-            if leg is not None:
+            if leg is not None and follower.segment >= len(wp) - 1:
+                # on the last leg: passing the line through the goal square to it ends the run
                 offset = np.array([x, y]) - goal
-                done = float(offset @ leg) >= 0 and float(np.linalg.norm(offset)) < 0.5
-                if done:
+                if float(offset @ leg) >= 0:
+                    done = True
                     break
             v, k, finished = follower.command(x, y, yaw)
-            if finished and leg is None:
-                done = True
+            if finished:  # the goal (or, with a run-out, the point past it: the goal was missed)
+                done = leg is None
                 break
             self.step(v, k)
             if bar is not None:

@@ -244,8 +244,9 @@ pub struct Odometry {
     /// Per bogie, how far its [rear, front] wheels have rolled (signed), m.
     bogie_position: [[f64; 2]; 2],
     /// Per bogie, the track its wheels leave: (position, [rear, front] ground elevation and
-    /// variance) at each committed step over the last two link lengths. The wheel that follows
-    /// rolls where the leading one rolled a link length before.
+    /// variance) at each committed step, back to two link lengths of the rear wheel's rolling
+    /// (and at most `MAX_TRACK_POINTS`). The wheel that follows rolls where the leading one rolled
+    /// a link length before.
     wheel_track: [std::collections::VecDeque<TrackPoint>; 2],
     /// Per bogie, this step's track point, taken into the track on commit.
     pending_track: [TrackPoint; 2],
@@ -279,6 +280,33 @@ const ANCHOR_ROTATION_RAD: f64 = 0.01;
 const TRACK_NOISE_RAD: f64 = 0.03;
 /// How far either side of a link length behind the track is read, m.
 const TRACK_WINDOW_M: f64 = 0.01;
+/// The most points a bogie's track and link history keep (they span two link lengths and one
+/// anchor window of travel; the cap bounds them for a rover that dithers or commits every cycle).
+const MAX_TRACK_POINTS: usize = 4096;
+/// The largest variance of a ground direction, rad² (a quarter turn: nothing is known).
+const MAX_GROUND_VARIANCE: f64 = std::f64::consts::FRAC_PI_2 * std::f64::consts::FRAC_PI_2;
+
+/// Scales a ground-direction covariance down so that neither variance exceeds
+/// `MAX_GROUND_VARIANCE` (keeping the correlation); a non-finite one becomes that bound.
+fn cap_variance(cov: &mut Matrix2<f64>) {
+    if !cov.iter().all(|v| v.is_finite()) {
+        *cov = Matrix2::identity() * MAX_GROUND_VARIANCE;
+        return;
+    }
+    let largest = cov[(0, 0)].max(cov[(1, 1)]);
+    if largest > MAX_GROUND_VARIANCE {
+        *cov *= MAX_GROUND_VARIANCE / largest;
+    }
+}
+
+/// `x`, or `floor` with the sign of `x` where `|x| < floor`.
+fn away_from_zero(x: f64, floor: f64) -> f64 {
+    if x.abs() < floor {
+        floor.copysign(x)
+    } else {
+        x
+    }
+}
 
 /// Where a bogie was along its path and the ground directions under its wheels there.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -485,7 +513,8 @@ impl Odometry {
         // 20° side slope while pitching up by 23° is 8° of body yaw that is no heading change.
         let d_pitch = r.pitch - key.pitch;
         let yaw_new = self.yaw
-            + (yaw_change + d_pitch * roll_m.sin()) / (pitch_m.cos() * roll_m.cos()).max(1e-3);
+            + (yaw_change + d_pitch * roll_m.sin())
+                / away_from_zero(pitch_m.cos() * roll_m.cos(), 1e-3);
         let r_key = rotation(key.roll, key.pitch, self.yaw);
         let r_new = rotation(r.roll, r.pitch, yaw_new);
         let r_mid = rotation(roll_m, pitch_m, 0.5 * (self.yaw + yaw_new));
@@ -519,10 +548,14 @@ impl Odometry {
                     self.bogie_position[side] = point.position;
                     let reach = 2.0 * self.link_length[side];
                     let track = &mut self.wheel_track[side];
-                    track.push_back(point);
-                    while track
-                        .front()
-                        .is_some_and(|p| (p.position[0] - point.position[0]).abs() > reach)
+                    // a point where the wheels already were (standing still) adds nothing
+                    if track.back().is_none_or(|p| p.position != point.position) {
+                        track.push_back(point);
+                    }
+                    while track.len() > MAX_TRACK_POINTS
+                        || track
+                            .front()
+                            .is_some_and(|p| (p.position[0] - point.position[0]).abs() > reach)
                     {
                         track.pop_front();
                     }
@@ -531,7 +564,9 @@ impl Odometry {
                     let window = ANCHOR_WINDOW_LINKS * self.link_length[side];
                     let hist = &mut self.link_history[side];
                     hist.push_back(sample);
-                    while hist.len() > 2 && sample.0 - hist[1].0 >= window {
+                    while hist.len() > 2
+                        && (sample.0 - hist[1].0 >= window || hist.len() > MAX_TRACK_POINTS)
+                    {
                         hist.pop_front();
                     }
                     self.link_range[side] = hist
@@ -620,6 +655,7 @@ impl Odometry {
                 cov[(j, j)] += self.settings.ground_change_rad2_per_m * travel;
                 self.ground_elevation[wheel] += relax * (-pitch_mid - self.ground_elevation[wheel]);
             }
+            cap_variance(&mut cov);
             // Track: the following wheel rolls where the leading wheel rolled a link length before;
             // what the leading wheel met there is a measurement of the ground under the follower.
             // (Without it, a link straddling a step edge cannot tell which wheel's direction to
@@ -705,20 +741,25 @@ impl Odometry {
                 };
                 // Where the link turns measurably and the prior cannot explain it (a wheel meeting
                 // an edge turns its direction by tens of degrees within a step, which a random
-                // walk does not foresee), the prior is widened until it can.
+                // walk does not foresee), the prior of this step is widened once, to a normalised
+                // innovation of 2 (within `MAX_GROUND_VARIANCE`); a step whose fit is then refused
+                // keeps the prior as it was.
+                let mut widened = cov;
                 let (h0, j0, n0) = link.residual(&g0);
                 if link.rotation.abs() > 3.0 * link.sigma_rotation {
                     if let Some(s_inv) = (j0 * cov * j0.transpose() + n0).try_inverse() {
                         let d2 = (h0.transpose() * s_inv * h0)[0];
-                        if d2 > INNOVATION_GATE {
-                            cov *= d2 / 2.0;
+                        if d2 > INNOVATION_GATE && d2.is_finite() {
+                            widened *= d2 / 2.0;
+                            cap_variance(&mut widened);
                         }
                     }
                 }
+                let cov_step = widened;
                 // Gauss-Newton from the prior, and from the exact kinematic solution where the link
                 // turned enough to give one: the constraints are far from linear in the directions,
                 // and from the prior alone the iteration can stop in a local minimum beside a face.
-                let mut best = link.map(g0, g0, &cov);
+                let mut best = link.map(g0, g0, &cov_step);
                 let (m, solved) = bogie_motion(dr, df, ll, d_beta, ll * eps_rot, 0.0);
                 if let (true, Some(a_r), Some(a_f)) = (
                     solved,
@@ -726,7 +767,7 @@ impl Odometry {
                     m.direction_front(min_motion),
                 ) {
                     let exact = Vector2::new(a_r + link_elevation, a_f + link_elevation);
-                    if let Some(other) = link.map(exact, g0, &cov) {
+                    if let Some(other) = link.map(exact, g0, &cov_step) {
                         if best.as_ref().is_none_or(|b| other.cost < b.cost) {
                             best = Some(other);
                         }
@@ -742,6 +783,7 @@ impl Odometry {
                         self.ground_elevation[wheel] = fit.ground[j];
                     }
                     cov = fit.covariance;
+                    cap_variance(&mut cov);
                 }
                 // else: no rigid motion of the link fits these readings (a wheel slipping)
             }
