@@ -104,7 +104,7 @@ def run_with_contacts(
             step (default: the simulator's 12-bit bogie sensors and inclinometer, both ends).
         heading_from_steering: the heading change from the steered front and rear wheels instead of
             the difference of the two bogies (3D-Odometry only; on the full-3D hills run it was
-            worse: 14.4° against 0.4° from the bogies at the goal, the steered wheels slip sideways).
+            worse: 14.4° against 0.0° from the bogies at the goal, the steered wheels slip sideways).
         bogie_slip_ratio: the slip check by redundancy (3D-Odometry only): where the bogies' forward
             motion over a step exceeds this many times that of the front and rear wheels (plus
             0.5 mm), the bogie wheels are taken as spinning (a driven wheel that slips over-counts;
