@@ -125,6 +125,17 @@ def _full_3d_run(terrain_seed: int, seed: int) -> tuple[object, dict[str, dict[s
     return log, res, trajs
 
 
+def _within_twice_paper(r: dict) -> bool:
+    """Whether a goal error (``x``, ``y``, ``z`` in %, ``yaw_pct``) is within twice the paper's on every axis."""
+    return (
+        r["x"] <= 2 * PAPER_FULL_3D["x"]
+        and r["y"] <= 2 * PAPER_FULL_3D["y"]
+        and r["z"] <= 2 * PAPER_FULL_3D["z"]
+        and r["yaw_pct"] is not None
+        and r["yaw_pct"] <= 2 * PAPER_FULL_3D["yaw"]
+    )
+
+
 def run_full_3d(ctx: Context) -> ExperimentResult:
     waypoints = FULL_3D_WAYPOINTS
     log, res, trajs = _full_3d_run(ctx.seed + 4, ctx.seed)
@@ -151,26 +162,14 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
     figure = ctx.save_figure(fig, "odometry_full_3d", dpi=100)
     r = res["3d"]
     yaw_pct = r["yaw_pct"] if r["yaw_pct"] is not None else float("inf")
-    within = (
-        r["x"] <= 2 * PAPER_FULL_3D["x"]
-        and r["y"] <= 2 * PAPER_FULL_3D["y"]
-        and r["z"] <= 2 * PAPER_FULL_3D["z"]
-        and yaw_pct <= 2 * PAPER_FULL_3D["yaw"]
-    )
+    within = _within_twice_paper(r)
     spread = ""
     summary = {}
     if others:
         for axis in ("x", "y", "z", "yaw", "yaw_pct"):
             values = np.array([o[axis] for o in others], dtype=float)
             summary[axis] = {"median": float(np.median(values)), "max": float(np.max(values))}
-        passing = sum(
-            o["x"] <= 2 * PAPER_FULL_3D["x"]
-            and o["y"] <= 2 * PAPER_FULL_3D["y"]
-            and o["z"] <= 2 * PAPER_FULL_3D["z"]
-            and o["yaw_pct"] is not None
-            and o["yaw_pct"] <= 2 * PAPER_FULL_3D["yaw"]
-            for o in others
-        )
+        passing = sum(_within_twice_paper(o) for o in others)
         spread = (
             f"; on {len(others)} other hills, median (worst) εx {summary['x']['median']:.1f} ({summary['x']['max']:.1f}) %, "
             f"εy {summary['y']['median']:.1f} ({summary['y']['max']:.1f}) %, εz {summary['z']['median']:.1f} ({summary['z']['max']:.1f}) %, "

@@ -614,9 +614,10 @@ class Rover:
             and run_out >= 0
         ):
             raise InputError(f"run_out: expected a distance >= 0 m, got {run_out!r}")
+        x0, y0, _ = self.true_pose()
         goal, leg = wp[-1], None
         if run_out > 0:
-            before = wp[-2] if len(wp) > 1 else np.array(self.true_pose()[:2])
+            before = wp[-2] if len(wp) > 1 else np.array([x0, y0])
             length = float(np.linalg.norm(goal - before))
             if length < 1e-6:
                 raise InputError("run_out: the last leg has no length (its two ends, waypoints or the start, coincide)")
@@ -624,7 +625,6 @@ class Rover:
             follower = PurePursuit(np.vstack([wp, goal + run_out * leg]), speed)
         else:
             follower = PurePursuit(wp, speed, goal_tolerance=0.01)
-        x0, y0, _ = self.true_pose()
         path = float(np.sum(np.linalg.norm(np.diff(np.vstack([[x0, y0], wp]), axis=0), axis=1)))
         limit = timeout if timeout is not None else 2 * path / speed + 20.0
         if not (isinstance(limit, (int, float)) and math.isfinite(limit) and limit > 0):

@@ -728,12 +728,13 @@ impl Odometry {
             // straddles a step.
             let g0 = Vector2::new(self.ground_elevation[rear], self.ground_elevation[front]);
             let (dr, df) = (d[rear], d[front]);
+            let kk = ll * d_beta;
             if dr.abs() >= min_motion && df.abs() >= min_motion {
                 let sd = |x: f64| self.settings.rolling_noise * x.abs() + ROLLING_FLOOR_M;
                 let link = LinkStep {
                     d_rear: dr,
                     d_front: df,
-                    rotation: ll * d_beta,
+                    rotation: kk,
                     elevation: link_elevation,
                     sigma_rear: sd(dr),
                     sigma_front: sd(df),
@@ -744,18 +745,17 @@ impl Odometry {
                 // walk does not foresee), the prior of this step is widened once, to a normalised
                 // innovation of 2 (within `MAX_GROUND_VARIANCE`); a step whose fit is then refused
                 // keeps the prior as it was.
-                let mut widened = cov;
-                let (h0, j0, n0) = link.residual(&g0);
-                if link.rotation.abs() > 3.0 * link.sigma_rotation {
+                let mut cov_step = cov;
+                if kk.abs() > 3.0 * link.sigma_rotation {
+                    let (h0, j0, n0) = link.residual(&g0);
                     if let Some(s_inv) = (j0 * cov * j0.transpose() + n0).try_inverse() {
                         let d2 = (h0.transpose() * s_inv * h0)[0];
                         if d2 > INNOVATION_GATE && d2.is_finite() {
-                            widened *= d2 / 2.0;
-                            cap_variance(&mut widened);
+                            cov_step *= d2 / 2.0;
+                            cap_variance(&mut cov_step);
                         }
                     }
                 }
-                let cov_step = widened;
                 // Gauss-Newton from the prior, and from the exact kinematic solution where the link
                 // turned enough to give one: the constraints are far from linear in the directions,
                 // and from the prior alone the iteration can stop in a local minimum beside a face.
@@ -795,7 +795,6 @@ impl Odometry {
             };
             // The motion: each wheel centre along its estimated ground direction, made rigid (the
             // two across-link components differ by exactly the measured rotation).
-            let kk = ll * d_beta;
             let (a_rear, a_front) = (
                 self.ground_elevation[rear] - link_elevation,
                 self.ground_elevation[front] - link_elevation,
