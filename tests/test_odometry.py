@@ -135,3 +135,35 @@ def test_a_geometry_with_a_zero_link_is_refused():
     d["fork_upper_pin"] = d["fork_upper_pivot"]
     with pytest.raises(InputError, match="fork upper link length"):
         _core.RoverGeometry(**d)
+
+
+def test_3d_odometry_beats_the_standard_method_on_every_sharp_edge_and_more_so_on_higher_ones(tmp_path):
+    # The paper's Fig. 3 claim, #4's Must item: the full experiment (5 block heights, 3 sensor-noise
+    # seeds each, about 15 s), its verdict and the numbers it printed.
+    from solero.experiments import Context
+    from solero.experiments.odometry import run_sharp_edges
+
+    result = run_sharp_edges(Context(tmp_path, quick=False))
+    claim = result.claims[0]
+    print(claim.measured)
+    rows = result.metrics["heights"]
+    assert all(r["completed"] for r in rows)
+    for r in rows:
+        assert r["3d"]["rms_x_m"] < r["standard"]["rms_x_m"], r["height_m"]
+        assert r["3d"]["rms_z_m"] < r["standard"]["rms_z_m"], r["height_m"]
+    assert claim.holds, claim.measured
+
+
+def test_full_3d_goal_error_is_within_twice_the_papers_on_every_axis(tmp_path):
+    # The paper's Fig. 4 claim, #4's Must item: εx 1.4, εy 2, εz 2.8 %, εψ 4 % (of the heading change),
+    # twice each; the experiment also drives the path over five other hills (about 20 s in all).
+    from solero.experiments import Context
+    from solero.experiments.odometry import PAPER_FULL_3D, run_full_3d
+
+    result = run_full_3d(Context(tmp_path, quick=False))
+    r = result.metrics["methods"]["3d"]
+    print(result.claims[0].measured)
+    assert result.metrics["completed"]
+    for axis, paper in (("x", "x"), ("y", "y"), ("z", "z"), ("yaw_pct", "yaw")):
+        assert r[axis] <= 2 * PAPER_FULL_3D[paper], (axis, r[axis])
+    assert result.claims[0].holds
