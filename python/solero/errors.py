@@ -7,11 +7,14 @@ exception a Python user would expect, so ``except ValueError`` keeps working:
   contains NaN or infinity. The message names the argument and what was expected.
 - :class:`FileFormatError` (``ValueError``): a file is truncated, foreign, or of a newer schema. The
   message names the file and the problem.
+- :class:`NumericalError` (``RuntimeError``): an estimator's own arithmetic broke down, for example
+  a filter whose covariance is no longer positive definite (it diverged). Not the arguments' fault
+  in type or shape; often their values (noise parameters in the wrong unit).
 """
 
 from __future__ import annotations
 
-__all__ = ["FileFormatError", "InputError", "SoleroError"]
+__all__ = ["FileFormatError", "InputError", "NumericalError", "SoleroError"]
 
 
 class SoleroError(Exception):
@@ -24,3 +27,7 @@ class InputError(SoleroError, ValueError):
 
 class FileFormatError(SoleroError, ValueError):
     """A file cannot be read: truncated, corrupt, foreign, or written by a newer solero."""
+
+
+class NumericalError(SoleroError, RuntimeError):
+    """An estimator's arithmetic broke down (a covariance no longer finite and positive definite)."""

@@ -13,8 +13,9 @@ mod common;
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkGroup, Criterion};
 use nalgebra::{DMatrix, DVector};
-use solero_core::fusion::filter::{run, Event};
-use solero_core::fusion::model::{self, idx};
+use solero_core::fusion::filter::{run, Event, RunOptions};
+use solero_core::fusion::sensors;
+use solero_core::fusion::state::idx;
 use solero_core::fusion::{Gates, MeasurementModel, ModelParams, RoverFilter};
 use std::hint::black_box;
 
@@ -131,15 +132,16 @@ fn bench(c: &mut Criterion) {
     let vme_cov = DMatrix::from_diagonal(&DVector::from_row_slice(&[
         1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6,
     ]));
-    let vme_z = model::Vme {
+    let vme_z = sensors::Vme {
         cov: vme_cov.clone(),
         lever_arm,
     }
     .h(base.x());
     let pos_cov = DMatrix::identity(3, 3) * 1e-4;
-    let pos_z = model::Position {
+    let pos_z = sensors::Position {
         cov: pos_cov.clone(),
         lever_arm,
+        antenna: nalgebra::Vector3::zeros(),
     }
     .h(base.x());
     let t0 = base.clone_time().expect("an image was marked");
@@ -177,7 +179,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("run_1s_200hz", |b| {
         b.iter_batched(
             || (start(), log.clone()),
-            |(f, events)| run(f, events, 1).expect("run"),
+            |(f, events)| run(f, events, &RunOptions::default()).expect("run"),
             BatchSize::LargeInput,
         )
     });

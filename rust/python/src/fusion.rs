@@ -2,7 +2,7 @@
 //! a user adds a sensor from Python by giving `h(x)`, its Jacobian and its noise.
 
 use crate::arrays::{dmatrix, dmatrix_to_py, dvector, rows, vector, vector_to_py};
-use crate::errors::{input_error, IntoPyResult};
+use crate::errors::{input_error, numerical_error, IntoPyResult};
 use nalgebra::{DMatrix, DVector};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -44,7 +44,7 @@ impl PyInformationFilter {
         let x = dvector(x0, "x0", None)?;
         let p = dmatrix(p0, "p0", Some(x.len()), Some(x.len()))?;
         Ok(PyInformationFilter {
-            inner: InformationFilter::new(x, &p).or_input_error(py)?,
+            inner: InformationFilter::new(x, &p).or_fusion_error(py)?,
         })
     }
 
@@ -88,7 +88,7 @@ impl PyInformationFilter {
         let xp = dvector(x_pred, "x_pred", Some(n))?;
         let f = dmatrix(F, "F", Some(n), Some(n))?;
         let q = dmatrix(Q, "Q", Some(n), Some(n))?;
-        self.inner.predict(xp, &f, &q).or_input_error(py)
+        self.inner.predict(xp, &f, &q).or_fusion_error(py)
     }
 
     /// The generic update: measurement `z` `(m,)`, the model evaluated at the current mean (`hx`
@@ -107,7 +107,7 @@ impl PyInformationFilter {
     ) -> PyResult<Bound<'py, PyDict>> {
         let (zz, model) = evaluated(z, hx, H, R, self.inner.x().len())?;
         check_gate(py, gate)?;
-        let rep = self.inner.update(&model, &zz, gate).or_input_error(py)?;
+        let rep = self.inner.update(&model, &zz, gate).or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 }
@@ -120,7 +120,7 @@ fn covariance_to_py<'py>(
     py: Python<'py>,
     f: &InformationFilter,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    Ok(dmatrix_to_py(py, &f.covariance().or_input_error(py)?))
+    Ok(dmatrix_to_py(py, &f.covariance().or_fusion_error(py)?))
 }
 
 fn information_vector_to_py<'py>(
@@ -162,108 +162,195 @@ fn check_gate(py: Python<'_>, gate: Option<f64>) -> PyResult<()> {
 // ---------------------------------------------------------------------------------------------
 // The rover's filter (the paper's state and sensors).
 
-use solero_core::fusion::filter::{self as rf, Event, Gates, RoverFilter, Sensor};
-use solero_core::fusion::model::{idx, ModelParams};
-use solero_core::fusion::UpdateReport;
+use solero_core::fusion::filter::{self as rf, Event, Gates, ImuReport, RoverFilter, RunOptions, Sensor};
+use solero_core::fusion::state::idx;
+use solero_core::fusion::{monitor, Constraints, FusionError, ModelParams, UpdateReport};
+
+/// A parameter's value as Python sees it.
+#[derive(Clone, Copy)]
+enum Value {
+    Num(f64),
+    Gate(Option<f64>),
+    Flag(bool),
+}
 
 /// Every parameter by its Python name: (name, getter, setter).
 type Field = (
     &'static str,
-    fn(&PyFilterParams) -> Option<f64>,
-    fn(&mut PyFilterParams, Option<f64>),
+    fn(&PyFilterParams) -> Value,
+    fn(&mut PyFilterParams, Value),
 );
 
-macro_rules! gm_fields {
-    ($($name:literal, $sig:literal, $f:ident);* $(;)?) => {
+fn num(v: Value) -> f64 {
+    match v {
+        Value::Num(x) => x,
+        _ => f64::NAN,
+    }
+}
+
+macro_rules! num_fields {
+    ($($name:literal => $($path:ident).+);* $(;)?) => {
         [$(
-            ($name, (|p: &PyFilterParams| Some(p.model.$f.tau_s)) as fn(&PyFilterParams) -> Option<f64>,
-             (|p: &mut PyFilterParams, v: Option<f64>| p.model.$f.tau_s = v.unwrap_or(f64::NAN)) as fn(&mut PyFilterParams, Option<f64>)),
-            ($sig, (|p: &PyFilterParams| Some(p.model.$f.sigma)) as fn(&PyFilterParams) -> Option<f64>,
-             (|p: &mut PyFilterParams, v: Option<f64>| p.model.$f.sigma = v.unwrap_or(f64::NAN)) as fn(&mut PyFilterParams, Option<f64>)),
+            ($name,
+             (|p: &PyFilterParams| Value::Num(p.$($path).+)) as fn(&PyFilterParams) -> Value,
+             (|p: &mut PyFilterParams, v: Value| p.$($path).+ = num(v)) as fn(&mut PyFilterParams, Value)),
         )*]
     };
 }
 
-macro_rules! scalar_fields {
-    ($($name:literal, $f:ident);* $(;)?) => {
+macro_rules! flag_fields {
+    ($($name:literal => $($path:ident).+);* $(;)?) => {
         [$(
-            ($name, (|p: &PyFilterParams| Some(p.model.$f)) as fn(&PyFilterParams) -> Option<f64>,
-             (|p: &mut PyFilterParams, v: Option<f64>| p.model.$f = v.unwrap_or(f64::NAN)) as fn(&mut PyFilterParams, Option<f64>)),
+            ($name,
+             (|p: &PyFilterParams| Value::Flag(p.$($path).+)) as fn(&PyFilterParams) -> Value,
+             (|p: &mut PyFilterParams, v: Value| if let Value::Flag(b) = v { p.$($path).+ = b }) as fn(&mut PyFilterParams, Value)),
         )*]
     };
 }
 
 macro_rules! gate_fields {
-    ($($name:literal, $f:ident);* $(;)?) => {
+    ($($name:literal => $f:ident);* $(;)?) => {
         [$(
-            ($name, (|p: &PyFilterParams| p.gates.$f) as fn(&PyFilterParams) -> Option<f64>,
-             (|p: &mut PyFilterParams, v: Option<f64>| p.gates.$f = v) as fn(&mut PyFilterParams, Option<f64>)),
-        )*]
-    };
-}
-
-macro_rules! vector_fields {
-    ($($name:literal, $f:ident, $c:ident);* $(;)?) => {
-        [$(
-            ($name, (|p: &PyFilterParams| Some(p.model.$f.$c)) as fn(&PyFilterParams) -> Option<f64>,
-             (|p: &mut PyFilterParams, v: Option<f64>| p.model.$f.$c = v.unwrap_or(f64::NAN)) as fn(&mut PyFilterParams, Option<f64>)),
+            ($name,
+             (|p: &PyFilterParams| Value::Gate(p.gates.$f)) as fn(&PyFilterParams) -> Value,
+             (|p: &mut PyFilterParams, v: Value| if let Value::Gate(g) = v { p.gates.$f = g }) as fn(&mut PyFilterParams, Value)),
         )*]
     };
 }
 
 fn fields() -> Vec<Field> {
     let mut out: Vec<Field> = Vec::new();
-    out.extend(gm_fields![
-        "rate_tau_s", "rate_sigma", rate;
-        "acceleration_tau_s", "acceleration_sigma", accel;
-        "gyro_bias_tau_s", "gyro_bias_sigma", gyro_bias;
-        "accel_bias_tau_s", "accel_bias_sigma", accel_bias;
-        "gyro_scale_tau_s", "gyro_scale_sigma", gyro_scale;
-        "odometry_scale_tau_s", "odometry_scale_sigma", odometry_scale;
+    out.extend(flag_fields![
+        "gyro_input" => model.gyro_input;
+        "accel_input" => model.accel_input;
+        "zero_velocity" => constraints.zero_velocity;
+        "nonholonomic" => constraints.nonholonomic;
     ]);
-    out.extend(scalar_fields![
-        "position_noise", position_noise;
-        "velocity_noise", velocity_noise;
-        "attitude_noise", attitude_noise;
-        "gravity", gravity;
-        "gyro_sigma", gyro_sigma;
-        "accel_sigma", accel_sigma;
-        "inclinometer_sigma", inclinometer_sigma;
-        "odometry_sigma", odometry_sigma;
-        "odometry_accel_gain", odometry_accel_gain;
-        "odometry_rate_gain", odometry_rate_gain;
-        "odometry_yaw_sigma", odometry_yaw_sigma;
-        "odometry_yaw_gain", odometry_yaw_gain;
-    ]);
-    out.extend(vector_fields![
-        "lever_arm_x", lever_arm, x;
-        "lever_arm_y", lever_arm, y;
-        "lever_arm_z", lever_arm, z;
-        "gyro_bias_mean_x", gyro_bias_mean, x;
-        "gyro_bias_mean_y", gyro_bias_mean, y;
-        "gyro_bias_mean_z", gyro_bias_mean, z;
-        "accel_bias_mean_x", accel_bias_mean, x;
-        "accel_bias_mean_y", accel_bias_mean, y;
-        "accel_bias_mean_z", accel_bias_mean, z;
+    out.extend(num_fields![
+        "rate_tau_s" => model.rate.tau_s;
+        "rate_sigma" => model.rate.sigma;
+        "acceleration_tau_s" => model.accel.tau_s;
+        "acceleration_sigma" => model.accel.sigma;
+        "gyro_bias_tau_s" => model.gyro_bias.tau_s;
+        "gyro_bias_sigma" => model.gyro_bias.sigma;
+        "accel_bias_tau_s" => model.accel_bias.tau_s;
+        "accel_bias_sigma" => model.accel_bias.sigma;
+        "gyro_scale_tau_s" => model.gyro_scale.tau_s;
+        "gyro_scale_sigma" => model.gyro_scale.sigma;
+        "odometry_scale_tau_s" => model.odometry_scale.tau_s;
+        "odometry_scale_sigma" => model.odometry_scale.sigma;
+        "position_noise" => model.position_noise;
+        "velocity_noise" => model.velocity_noise;
+        "attitude_noise" => model.attitude_noise;
+        "gravity" => model.gravity;
+        "gyro_sigma" => model.gyro_sigma;
+        "accel_sigma" => model.accel_sigma;
+        "inclinometer_sigma" => model.inclinometer_sigma;
+        "odometry_sigma" => model.odometry_sigma;
+        "odometry_accel_gain" => model.odometry_accel_gain;
+        "odometry_rate_gain" => model.odometry_rate_gain;
+        "odometry_yaw_sigma" => model.odometry_yaw_sigma;
+        "odometry_yaw_gain" => model.odometry_yaw_gain;
+        "lever_arm_x" => model.lever_arm.x;
+        "lever_arm_y" => model.lever_arm.y;
+        "lever_arm_z" => model.lever_arm.z;
+        "imu_qw" => imu_q.w;
+        "imu_qx" => imu_q.x;
+        "imu_qy" => imu_q.y;
+        "imu_qz" => imu_q.z;
+        "antenna_x" => model.antenna.x;
+        "antenna_y" => model.antenna.y;
+        "antenna_z" => model.antenna.z;
+        "gyro_bias_mean_x" => model.gyro_bias_mean.x;
+        "gyro_bias_mean_y" => model.gyro_bias_mean.y;
+        "gyro_bias_mean_z" => model.gyro_bias_mean.z;
+        "accel_bias_mean_x" => model.accel_bias_mean.x;
+        "accel_bias_mean_y" => model.accel_bias_mean.y;
+        "accel_bias_mean_z" => model.accel_bias_mean.z;
+        "zero_velocity_sigma" => constraints.zero_velocity_sigma;
+        "zero_rate_sigma" => constraints.zero_rate_sigma;
+        "nonholonomic_sigma_y" => constraints.nonholonomic_sigma_y;
+        "nonholonomic_sigma_z" => constraints.nonholonomic_sigma_z;
+        "constraint_period_s" => constraints.constraint_period_s;
+        "still_window_s" => constraints.still_window_s;
+        "still_gyro_ratio" => constraints.still_gyro_ratio;
+        "still_accel_ratio" => constraints.still_accel_ratio;
+        "still_odometry_speed" => constraints.still_odometry_speed;
+        "still_odometry_rate" => constraints.still_odometry_rate;
     ]);
     out.extend(gate_fields![
-        "gate_gyro", gyro;
-        "gate_accel", accel;
-        "gate_inclinometer", inclinometer;
-        "gate_odometry", odometry;
-        "gate_vme", vme;
-        "gate_position", position;
+        "gate_gyro" => gyro;
+        "gate_accel" => accel;
+        "gate_inclinometer" => inclinometer;
+        "gate_odometry" => odometry;
+        "gate_vme" => vme;
+        "gate_position" => position;
+        "gate_zero_velocity" => zero_velocity;
+        "gate_nonholonomic" => nonholonomic;
     ]);
     out
 }
 
-/// The filter's process model, sensor noise and gates; every keyword optional (defaults documented
-/// in `solero.fusion`).
+/// A quaternion `(w, x, y, z)` as given, so that the field table can name its parts.
+#[derive(Clone, Copy)]
+struct Quat4 {
+    w: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+/// The filter's process model, sensor noise, motion constraints and gates; every keyword optional
+/// (defaults documented in `solero.fusion`).
 #[pyclass(module = "solero._core", name = "FilterParams", from_py_object)]
 #[derive(Clone)]
 pub struct PyFilterParams {
     model: ModelParams,
+    constraints: Constraints,
     gates: Gates,
+    /// `body_from_imu` as given, (w, x, y, z); `model.imu_rotation` is built from it.
+    imu_q: Quat4,
+}
+
+impl Default for PyFilterParams {
+    fn default() -> Self {
+        PyFilterParams {
+            model: ModelParams::default(),
+            constraints: Constraints::default(),
+            gates: Gates::default(),
+            imu_q: Quat4 {
+                w: 1.0,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+        }
+    }
+}
+
+impl PyFilterParams {
+    pub(crate) fn model_params(&self) -> &ModelParams {
+        &self.model
+    }
+    pub(crate) fn constraints(&self) -> &Constraints {
+        &self.constraints
+    }
+
+    /// Builds the mounting rotation from the quaternion and validates everything.
+    fn finish(&mut self, py: Python<'_>) -> PyResult<()> {
+        let Quat4 { w, x, y, z } = self.imu_q;
+        let norm = (w * w + x * x + y * y + z * z).sqrt();
+        if !(norm.is_finite() && (norm - 1.0).abs() < 1e-6) {
+            return Err(input_error(
+                py,
+                format!("imu_qw, imu_qx, imu_qy, imu_qz: expected a unit quaternion (body_from_imu, w x y z), got norm {norm}"),
+            ));
+        }
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        self.model.imu_rotation = *q.to_rotation_matrix().matrix();
+        self.model.validate().or_input_error(py)?;
+        self.constraints.validate().or_input_error(py)
+    }
 }
 
 #[pymethods]
@@ -271,15 +358,12 @@ impl PyFilterParams {
     #[new]
     #[pyo3(signature = (**kwargs))]
     fn new(py: Python<'_>, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut p = PyFilterParams {
-            model: ModelParams::default(),
-            gates: Gates::default(),
-        };
+        let mut p = PyFilterParams::default();
         let fields = fields();
         if let Some(kw) = kwargs {
             for (k, v) in kw.iter() {
                 let key: String = k.extract()?;
-                let Some((_, _, set)) = fields.iter().find(|(n, _, _)| *n == key) else {
+                let Some((_, get, set)) = fields.iter().find(|(n, _, _)| *n == key) else {
                     let names: Vec<&str> = fields.iter().map(|f| f.0).collect();
                     return Err(input_error(
                         py,
@@ -288,31 +372,41 @@ impl PyFilterParams {
                         ),
                     ));
                 };
-                let value: Option<f64> = if v.is_none() {
-                    if !key.starts_with("gate_") {
-                        return Err(input_error(
-                            py,
-                            format!("{key}: expected a number, got None"),
-                        ));
+                let value = match get(&p) {
+                    Value::Flag(_) => {
+                        let b = v.cast::<pyo3::types::PyBool>().map_err(|_| {
+                            input_error(py, format!("{key}: expected True or False, got {v}"))
+                        })?;
+                        Value::Flag(b.is_true())
                     }
-                    None
-                } else {
-                    Some(v.extract().map_err(|_| {
-                        input_error(py, format!("{key}: expected a number, got {}", v))
-                    })?)
+                    Value::Gate(_) if v.is_none() => Value::Gate(None),
+                    kind => {
+                        if v.is_instance_of::<pyo3::types::PyBool>() || v.is_none() {
+                            return Err(input_error(
+                                py,
+                                format!("{key}: expected a number, got {v}"),
+                            ));
+                        }
+                        let x: f64 = v.extract().map_err(|_| {
+                            input_error(py, format!("{key}: expected a number, got {v}"))
+                        })?;
+                        if let Value::Gate(_) = kind {
+                            if !(x.is_finite() && x > 0.0) {
+                                return Err(input_error(
+                                    py,
+                                    format!("{key}: expected a NIS threshold > 0 or None, got {x}"),
+                                ));
+                            }
+                            Value::Gate(Some(x))
+                        } else {
+                            Value::Num(x)
+                        }
+                    }
                 };
-                if let Some(g) = value.filter(|_| key.starts_with("gate_")) {
-                    if !(g.is_finite() && g > 0.0) {
-                        return Err(input_error(
-                            py,
-                            format!("{key}: expected a NIS threshold > 0 or None, got {g}"),
-                        ));
-                    }
-                }
                 set(&mut p, value);
             }
         }
-        p.model.validate().or_input_error(py)?;
+        p.finish(py)?;
         Ok(p)
     }
 
@@ -320,7 +414,11 @@ impl PyFilterParams {
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         for (name, get, _) in fields() {
-            d.set_item(name, get(self))?;
+            match get(self) {
+                Value::Num(x) => d.set_item(name, x)?,
+                Value::Gate(g) => d.set_item(name, g)?,
+                Value::Flag(b) => d.set_item(name, b)?,
+            }
         }
         Ok(d)
     }
@@ -329,11 +427,28 @@ impl PyFilterParams {
         let parts: Vec<String> = fields()
             .iter()
             .map(|(n, get, _)| match get(self) {
-                Some(v) => format!("{n}={v}"),
-                None => format!("{n}=None"),
+                Value::Num(x) => format!("{n}={x}"),
+                Value::Gate(Some(g)) => format!("{n}={g}"),
+                Value::Gate(None) => format!("{n}=None"),
+                Value::Flag(b) => format!("{n}={}", if b { "True" } else { "False" }),
             })
             .collect();
         format!("FilterParams({})", parts.join(", "))
+    }
+}
+
+/// Maps a fusion error: the filter's own numerical breakdown is `solero.errors.NumericalError`
+/// (a `RuntimeError`), everything else is about the input.
+trait IntoFusionResult<T> {
+    fn or_fusion_error(self, py: Python<'_>) -> PyResult<T>;
+}
+
+impl<T> IntoFusionResult<T> for Result<T, FusionError> {
+    fn or_fusion_error(self, py: Python<'_>) -> PyResult<T> {
+        self.map_err(|e| match e {
+            FusionError::Numerical { .. } => numerical_error(py, e.to_string()),
+            other => input_error(py, other.to_string()),
+        })
     }
 }
 
@@ -346,6 +461,28 @@ fn report_to_py<'py>(py: Python<'py>, rep: &UpdateReport) -> PyResult<Bound<'py,
     d.set_item("nis", rep.nis)?;
     d.set_item("accepted", rep.accepted)?;
     Ok(d)
+}
+
+fn imu_report_to_py<'py>(py: Python<'py>, rep: &ImuReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, r) in [("gyro", &rep.gyro), ("accel", &rep.accel)] {
+        match r {
+            Some(r) => d.set_item(name, report_to_py(py, r)?)?,
+            None => d.set_item(name, py.None())?,
+        }
+    }
+    d.set_item("still", rep.still)?;
+    let c = PyDict::new(py);
+    for (sensor, r) in &rep.constraints {
+        c.set_item(sensor.name(), report_to_py(py, r)?)?;
+    }
+    d.set_item("constraints", c)?;
+    Ok(d)
+}
+
+fn intervals_to_py<'py>(py: Python<'py>, iv: &[(f64, f64)]) -> Bound<'py, PyArray2<f64>> {
+    let rows: Vec<[f64; 2]> = iv.iter().map(|&(a, b)| [a, b]).collect();
+    crate::arrays::rows_to_py(py, &rows)
 }
 
 fn arr3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 3]> {
@@ -384,16 +521,17 @@ impl PyRoverFilter {
     ) -> PyResult<Self> {
         let x = dvector(x0, "x0", Some(idx::N))?;
         let p = dmatrix(P0, "P0", Some(idx::N), Some(idx::N))?;
-        let params = match params {
-            Some(p) => p,
-            None => PyFilterParams {
-                model: ModelParams::default(),
-                gates: Gates::default(),
-            },
-        };
-        let inner = RoverFilter::new(finite(py, t0, "t0")?, x, &p, params.model, params.gates)
-            // the core names the covariance p0; the Python argument is P0
-            .map_err(|e| input_error(py, e.to_string().replacen("p0:", "P0:", 1)))?;
+        let params = params.unwrap_or_default();
+        let inner = RoverFilter::with_constraints(
+            finite(py, t0, "t0")?,
+            x,
+            &p,
+            params.model,
+            params.gates,
+            params.constraints,
+        )
+        // the core names the covariance p0; the Python argument is P0
+        .map_err(|e| input_error(py, e.to_string().replacen("p0:", "P0:", 1)))?;
         Ok(PyRoverFilter { inner })
     }
 
@@ -437,21 +575,31 @@ impl PyRoverFilter {
 
     /// Predicts to time `t` (no-op at the filter's time; an error before it).
     fn predict_to(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
-        self.inner.predict_to(t).or_input_error(py)
+        self.inner.predict_to(t).or_fusion_error(py)
     }
 
-    /// IMU sample: `gyro` `(3,)` rad/s and `accel` `(3,)` m/s², body frame, as two updates; returns
-    /// the gyro's and the accelerometer's reports.
+    /// IMU sample: `gyro` `(3,)` rad/s and `accel` `(3,)` m/s² in the IMU's frame. Returns a dict:
+    /// `gyro`, `accel` (their update reports, or None where that half is the prediction's input),
+    /// `still` (the detector's decision) and `constraints` ({name: report} of the motion
+    /// constraints applied).
     fn update_imu<'py>(
         &mut self,
         py: Python<'py>,
         t: f64,
         gyro: &Bound<'py, PyAny>,
         accel: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+    ) -> PyResult<Bound<'py, PyDict>> {
         let (g, a) = (arr3(gyro, "gyro")?, arr3(accel, "accel")?);
-        let (rg, ra) = self.inner.update_imu(t, g, a).or_input_error(py)?;
-        Ok((report_to_py(py, &rg)?, report_to_py(py, &ra)?))
+        let rep = self
+            .inner
+            .update_imu(finite(py, t, "t")?, g, a)
+            .or_fusion_error(py)?;
+        imu_report_to_py(py, &rep)
+    }
+
+    /// The still intervals `(K, 2)` (start, end; s) the detector has found so far.
+    fn still_intervals<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        intervals_to_py(py, &self.inner.still_intervals())
     }
 
     /// Inclinometer: roll and pitch, rad.
@@ -465,7 +613,7 @@ impl PyRoverFilter {
         let rep = self
             .inner
             .update_inclinometer(t, finite(py, roll, "roll")?, finite(py, pitch, "pitch")?)
-            .or_input_error(py)?;
+            .or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 
@@ -481,13 +629,13 @@ impl PyRoverFilter {
         let rep = self
             .inner
             .update_odometry(t, v, finite(py, yaw_rate, "yaw_rate")?)
-            .or_input_error(py)?;
+            .or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 
     /// Marks a camera image at `t`: the next VME motion starts from the pose at `t`.
     fn mark_image(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
-        self.inner.mark_image(t).or_input_error(py)
+        self.inner.mark_image(t).or_fusion_error(py)
     }
 
     /// VME motion `body_prev_from_body_curr` from image `t0` to `t1`: `translation` `(3,)` m,
@@ -509,7 +657,7 @@ impl PyRoverFilter {
         let rep = self
             .inner
             .update_vme(t0, t1, tr, rot, &c)
-            .or_input_error(py)?;
+            .or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 
@@ -523,7 +671,7 @@ impl PyRoverFilter {
     ) -> PyResult<Bound<'py, PyDict>> {
         let p = arr3(position, "position")?;
         let c = dmatrix(cov, "cov", Some(3), Some(3))?;
-        let rep = self.inner.update_position(t, p, &c).or_input_error(py)?;
+        let rep = self.inner.update_position(t, p, &c).or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 
@@ -555,19 +703,8 @@ impl PyRoverFilter {
         let rep = self
             .inner
             .update_generic(t, &model, &zz, gate)
-            .or_input_error(py)?;
+            .or_fusion_error(py)?;
         report_to_py(py, &rep)
-    }
-}
-
-fn sensor_code(s: Sensor) -> i64 {
-    match s {
-        Sensor::Gyro => 0,
-        Sensor::Accel => 1,
-        Sensor::Inclinometer => 2,
-        Sensor::Odometry => 3,
-        Sensor::Vme => 4,
-        Sensor::Position => 5,
     }
 }
 
@@ -586,11 +723,12 @@ fn times(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
 }
 
 /// The batch run: every sensor's arrays (empty for an absent sensor), the events merged by time in
-/// Rust. Returns the mean, variances and pose covariance after each distinct time, and the
-/// diagnostics (time, sensor code 0 gyro / 1 accel / 2 inclinometer / 3 odometry / 4 vme / 5 position, NIS,
-/// accepted).
+/// Rust. Returns the mean, variances and pose covariance after each distinct time, the
+/// diagnostics (time, sensor code: the index in `SENSOR_NAMES`, NIS, accepted, dimension), the
+/// detector's still intervals, the count of measurements before `t0` left out, and the NIS
+/// monitor's windows (`monitor_window_s`, two-sided `monitor_probability`).
 #[pyfunction]
-#[pyo3(signature = (filter, imu_t, imu, incl_t, incl, odo_t, odo, image_t, vme_t0, vme_t1, vme, vme_cov, pos_t, pos, pos_cov, output_every=1))]
+#[pyo3(signature = (filter, imu_t, imu, incl_t, incl, odo_t, odo, image_t, vme_t0, vme_t1, vme, vme_cov, pos_t, pos, pos_cov, output_every=1, skip_before_t0=true, monitor_window_s=10.0, monitor_probability=0.99))]
 #[allow(clippy::too_many_arguments)]
 pub fn fusion_run<'py>(
     py: Python<'py>,
@@ -610,7 +748,11 @@ pub fn fusion_run<'py>(
     pos: &Bound<'py, PyAny>,
     pos_cov: &Bound<'py, PyAny>,
     output_every: usize,
+    skip_before_t0: bool,
+    monitor_window_s: f64,
+    monitor_probability: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    check_monitor(py, monitor_window_s, monitor_probability)?;
     if output_every == 0 {
         return Err(input_error(
             py,
@@ -704,20 +846,19 @@ pub fn fusion_run<'py>(
             cov: Box::new(DMatrix::from_row_slice(3, 3, &pos_cov[k])),
         });
     }
-    if let Some(e) = events.iter().find(|e| e.time() < filter.inner.time()) {
-        return Err(input_error(
-            py,
-            format!(
-                "events: a measurement at t = {} is before the filter's time {}",
-                e.time(),
-                filter.inner.time()
-            ),
-        ));
-    }
     let start = filter.inner.clone();
-    let out = py
-        .detach(|| rf::run(start, events, output_every))
-        .or_input_error(py)?;
+    let options = RunOptions {
+        output_every,
+        skip_before_t0,
+    };
+    let (out, windows) = py
+        .detach(|| {
+            rf::run(start, events, &options).map(|out| {
+                let w = monitor::nis_windows(&out.diagnostics, monitor_window_s, monitor_probability);
+                (out, w)
+            })
+        })
+        .or_fusion_error(py)?;
     let n = out.t.len();
     let flat = |vs: &Vec<DVector<f64>>| -> Vec<f64> {
         vs.iter().flat_map(|v| v.iter().copied()).collect()
@@ -745,7 +886,7 @@ pub fn fusion_run<'py>(
             py,
             out.diagnostics
                 .iter()
-                .map(|g| sensor_code(g.sensor))
+                .map(|g| g.sensor.code() as i64)
                 .collect(),
         ),
     )?;
@@ -767,7 +908,90 @@ pub fn fusion_run<'py>(
         .collect();
     d.set_item("diag_dim", numpy::PyArray1::from_vec(py, dims))?;
     d.set_item("vme_unmatched", out.vme_unmatched)?;
+    d.set_item("skipped_before_t0", out.skipped_before_t0)?;
+    d.set_item("still", intervals_to_py(py, &out.still))?;
+    windows_to_py(py, &d, &windows)?;
     Ok(d)
+}
+
+fn check_monitor(py: Python<'_>, window_s: f64, probability: f64) -> PyResult<()> {
+    if !(window_s.is_finite() && window_s > 0.0) {
+        return Err(input_error(
+            py,
+            format!("monitor_window_s: expected a window > 0 s, got {window_s}"),
+        ));
+    }
+    if !(probability > 0.0 && probability < 1.0) {
+        return Err(input_error(
+            py,
+            format!("monitor_probability: expected a probability in (0, 1), got {probability}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The monitor's windows as columns `monitor_*` of `d` (sensor code, -1 for none).
+fn windows_to_py(py: Python<'_>, d: &Bound<'_, PyDict>, windows: &[monitor::Window]) -> PyResult<()> {
+    let col = |f: fn(&monitor::Window) -> f64| vector_to_py(py, windows.iter().map(f).collect());
+    d.set_item(
+        "monitor_sensor",
+        numpy::PyArray1::from_vec(
+            py,
+            windows
+                .iter()
+                .map(|w| w.sensor.map_or(-1, |s| s.code() as i64))
+                .collect(),
+        ),
+    )?;
+    d.set_item("monitor_t0", col(|w| w.t_start))?;
+    d.set_item("monitor_t1", col(|w| w.t_end))?;
+    d.set_item("monitor_statistic", col(|w| w.statistic))?;
+    d.set_item("monitor_dof", col(|w| w.dof as f64))?;
+    d.set_item("monitor_lower", col(|w| w.lower))?;
+    d.set_item("monitor_upper", col(|w| w.upper))?;
+    Ok(())
+}
+
+/// Chi-square windows over any statistic: `t` `(N,)` in time order, `statistic` `(N,)` (e.g. a
+/// NEES), `dof` `(N,)`; returns the monitor's columns for windows of `window_s`.
+#[pyfunction]
+#[pyo3(signature = (t, statistic, dof, window_s, probability=0.99))]
+pub fn consistency_windows<'py>(
+    py: Python<'py>,
+    t: &Bound<'py, PyAny>,
+    statistic: &Bound<'py, PyAny>,
+    dof: &Bound<'py, PyAny>,
+    window_s: f64,
+    probability: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    check_monitor(py, window_s, probability)?;
+    let tt = vector(t, "t")?;
+    let s = times(statistic, "statistic", tt.len())?;
+    let k = times(dof, "dof", tt.len())?;
+    if tt.windows(2).any(|w| w[1] < w[0]) {
+        return Err(input_error(py, "t: expected times in increasing order".into()));
+    }
+    if s.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+        return Err(input_error(py, "statistic: expected finite values >= 0".into()));
+    }
+    if k.iter().any(|v| !(v.is_finite() && *v >= 1.0 && v.fract() == 0.0)) {
+        return Err(input_error(py, "dof: expected integers >= 1".into()));
+    }
+    let samples: Vec<(f64, f64, usize)> = tt
+        .iter()
+        .zip(&s)
+        .zip(&k)
+        .map(|((t, s), k)| (*t, *s, *k as usize))
+        .collect();
+    let w = monitor::windows(&samples, None, window_s, probability);
+    let d = PyDict::new(py);
+    windows_to_py(py, &d, &w)?;
+    Ok(d)
+}
+
+/// The sensors' names in the order of their codes.
+pub fn sensor_names() -> Vec<&'static str> {
+    Sensor::ALL.iter().map(|s| s.name()).collect()
 }
 
 /// State dimension and block offsets, for Python.

@@ -7,9 +7,13 @@
 //! (several sensors at one instant, whose clocks differ by rounding). The batch
 //! [`run`] sorts its events by time (stable, in the order of [`EventKind`] at equal times).
 
-use super::model::{self, idx, ModelParams};
+use super::params::ModelParams;
+use super::propagate::{self, ImuInput};
+use super::sensors;
+use super::state::idx;
+use super::still::{Constraints, StillDetector};
 use super::{FusionError, InformationFilter, MeasurementModel, UpdateReport};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Times closer than this (s) are one instant.
 pub const SAME_INSTANT_S: f64 = 1e-9;
@@ -23,9 +27,30 @@ pub enum Sensor {
     Odometry,
     Vme,
     Position,
+    ZeroVelocity,
+    ZeroRate,
+    Nonholonomic,
 }
 
 impl Sensor {
+    /// Every sensor, in the order of [`Sensor::code`].
+    pub const ALL: [Sensor; 9] = [
+        Sensor::Gyro,
+        Sensor::Accel,
+        Sensor::Inclinometer,
+        Sensor::Odometry,
+        Sensor::Vme,
+        Sensor::Position,
+        Sensor::ZeroVelocity,
+        Sensor::ZeroRate,
+        Sensor::Nonholonomic,
+    ];
+
+    /// A small integer per sensor (its index in [`Sensor::ALL`]), for tables.
+    pub fn code(&self) -> usize {
+        Sensor::ALL.iter().position(|s| s == self).unwrap_or(0)
+    }
+
     pub fn name(&self) -> &'static str {
         match self {
             Sensor::Gyro => "gyro",
@@ -34,6 +59,9 @@ impl Sensor {
             Sensor::Odometry => "odometry",
             Sensor::Vme => "vme",
             Sensor::Position => "position",
+            Sensor::ZeroVelocity => "zero_velocity",
+            Sensor::ZeroRate => "zero_rate",
+            Sensor::Nonholonomic => "nonholonomic",
         }
     }
 }
@@ -47,12 +75,15 @@ pub struct Gates {
     pub odometry: Option<f64>,
     pub vme: Option<f64>,
     pub position: Option<f64>,
+    pub zero_velocity: Option<f64>,
+    pub nonholonomic: Option<f64>,
 }
 
 impl Default for Gates {
-    /// VME at the 99.9% point of chi-square with 6 degrees of freedom; none elsewhere (gating the
-    /// accelerometers drops the real decelerations of a wheel hitting an edge, and the velocity then
-    /// overshoots).
+    /// VME at the 99.9% point of chi-square with 6 degrees of freedom and the zero-velocity update
+    /// at that point with 3 (a still detection while the rover drives must not stop it); none
+    /// elsewhere (gating the accelerometers drops the real decelerations of a wheel hitting an
+    /// edge, and the velocity then overshoots).
     fn default() -> Self {
         Gates {
             gyro: None,
@@ -61,6 +92,8 @@ impl Default for Gates {
             odometry: None,
             vme: Some(22.458),
             position: None,
+            zero_velocity: Some(16.266),
+            nonholonomic: None,
         }
     }
 }
@@ -73,15 +106,29 @@ pub struct Diagnostic {
     pub report: UpdateReport,
 }
 
+/// What one IMU sample did: the gyro and accelerometer updates (`None` where that half of the IMU
+/// is the prediction's input), the detector's decision, and the motion constraints applied.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuReport {
+    pub gyro: Option<UpdateReport>,
+    pub accel: Option<UpdateReport>,
+    pub still: bool,
+    pub constraints: Vec<(Sensor, UpdateReport)>,
+}
+
 /// The online filter.
 #[derive(Debug, Clone)]
 pub struct RoverFilter {
     filter: InformationFilter,
     params: ModelParams,
     gates: Gates,
+    constraints: Constraints,
     t: f64,
     clone_pending: bool,
     clone_time: Option<f64>,
+    detector: StillDetector,
+    last_zero_velocity: f64,
+    last_nonholonomic: f64,
 }
 
 fn check_finite(what: &str, v: &[f64]) -> Result<(), FusionError> {
@@ -93,7 +140,8 @@ fn check_finite(what: &str, v: &[f64]) -> Result<(), FusionError> {
 }
 
 impl RoverFilter {
-    /// A filter at time `t0` with mean `x0` (30) and covariance `p0` (30x30).
+    /// A filter at time `t0` with mean `x0` (30) and covariance `p0` (30x30), the default motion
+    /// constraints.
     pub fn new(
         t0: f64,
         x0: DVector<f64>,
@@ -101,7 +149,22 @@ impl RoverFilter {
         params: ModelParams,
         gates: Gates,
     ) -> Result<Self, FusionError> {
+        Self::with_constraints(t0, x0, p0, params, gates, Constraints::default())
+    }
+
+    /// A filter with its motion constraints given.
+    pub fn with_constraints(
+        t0: f64,
+        x0: DVector<f64>,
+        p0: &DMatrix<f64>,
+        params: ModelParams,
+        gates: Gates,
+        constraints: Constraints,
+    ) -> Result<Self, FusionError> {
         params
+            .validate()
+            .map_err(|what| FusionError::Parameter { what })?;
+        constraints
             .validate()
             .map_err(|what| FusionError::Parameter { what })?;
         check_finite("t0", &[t0])?;
@@ -116,9 +179,13 @@ impl RoverFilter {
             filter: InformationFilter::new(x0, p0)?,
             params,
             gates,
+            constraints,
             t: t0,
             clone_pending: false,
             clone_time: None,
+            detector: StillDetector::default(),
+            last_zero_velocity: f64::NEG_INFINITY,
+            last_nonholonomic: f64::NEG_INFINITY,
         })
     }
 
@@ -134,6 +201,13 @@ impl RoverFilter {
     pub fn params(&self) -> &ModelParams {
         &self.params
     }
+    pub fn constraints(&self) -> &Constraints {
+        &self.constraints
+    }
+    /// The still intervals `(start, end)` the detector has found so far.
+    pub fn still_intervals(&self) -> Vec<(f64, f64)> {
+        self.detector.intervals(self.t)
+    }
     /// The time of the pose held in the clone, once a camera image has been marked.
     pub fn clone_time(&self) -> Option<f64> {
         if self.clone_pending {
@@ -143,23 +217,34 @@ impl RoverFilter {
         }
     }
 
-    /// Predicts to time `t` (no-op at the current time).
+    /// Predicts to time `t` (no-op at the current time); input-driven states are held.
     pub fn predict_to(&mut self, t: f64) -> Result<(), FusionError> {
+        self.step(t, None)
+    }
+
+    /// One prediction to `t`, driven by `input` where the parameters make the IMU an input (with
+    /// an input, also at the current time: the sample then only refreshes the input-driven states).
+    fn step(&mut self, t: f64, input: Option<&ImuInput>) -> Result<(), FusionError> {
         check_finite("t", &[t])?;
         if t < self.t - SAME_INSTANT_S {
             return Err(FusionError::OutOfOrder { t, current: self.t });
         }
-        if t - self.t <= SAME_INSTANT_S {
+        let driven = input.filter(|_| self.params.gyro_input || self.params.accel_input);
+        let same = t - self.t <= SAME_INSTANT_S;
+        if same && driven.is_none() {
             return Ok(());
         }
-        let dt = t - self.t;
-        let (xn, f, q) = model::predict(&self.params, self.filter.x(), dt, self.clone_pending);
+        let dt = if same { 0.0 } else { t - self.t };
+        let clone = self.clone_pending && !same;
+        let (xn, f, q) = propagate::predict(&self.params, self.filter.x(), dt, clone, driven);
         self.filter.predict(xn, &f, &q)?;
-        if self.clone_pending {
+        if clone {
             self.clone_time = Some(self.t);
             self.clone_pending = false;
         }
-        self.t = t;
+        if !same {
+            self.t = t;
+        }
         Ok(())
     }
 
@@ -175,19 +260,82 @@ impl RoverFilter {
         self.filter.update(m, &DVector::from_row_slice(z), gate)
     }
 
-    /// IMU sample: gyro (rad/s) then accelerometer (m/s²), body frame, as two updates (each with
-    /// its gate). Returns both reports.
+    /// IMU sample: gyro (rad/s) and accelerometer (m/s²) in the IMU's frame (rotated into the body
+    /// by `imu_rotation`). Where a half of the IMU is the prediction's input it drives the step to
+    /// `t`; where it is a measurement it is an update (each with its gate). Then the still
+    /// detector decides, and the motion constraints follow: zero rate (every sample) and zero
+    /// velocity (once per `constraint_period_s`) while still, the non-holonomic constraint (once per
+    /// period) while driving.
     pub fn update_imu(
         &mut self,
         t: f64,
         gyro: [f64; 3],
         accel: [f64; 3],
-    ) -> Result<(UpdateReport, UpdateReport), FusionError> {
+    ) -> Result<ImuReport, FusionError> {
+        check_finite("gyro", &gyro)?;
         check_finite("accel", &accel)?;
+        let rot = self.params.imu_rotation;
+        let u = ImuInput {
+            gyro: rot * Vector3::from(gyro),
+            accel: rot * Vector3::from(accel),
+        };
+        self.step(t, Some(&u))?;
         let params = self.params.clone();
-        let g = self.apply(t, &model::Gyro(&params), &gyro, self.gates.gyro)?;
-        let a = self.apply(t, &model::Accel(&params), &accel, self.gates.accel)?;
-        Ok((g, a))
+        let g = if params.gyro_input {
+            None
+        } else {
+            Some(self.apply(t, &sensors::Gyro(&params), u.gyro.as_slice(), self.gates.gyro)?)
+        };
+        let a = if params.accel_input {
+            None
+        } else {
+            Some(self.apply(t, &sensors::Accel(&params), u.accel.as_slice(), self.gates.accel)?)
+        };
+        let x = self.filter.x();
+        let bias = Vector3::new(x[idx::BG], x[idx::BG + 1], x[idx::BG + 2]);
+        let c = self.constraints.clone();
+        let still = self.detector.imu(
+            &c,
+            params.gyro_sigma,
+            params.accel_sigma,
+            t,
+            u.gyro,
+            u.accel,
+            bias,
+        );
+        let mut applied = Vec::new();
+        let due = |last: f64| t - last >= c.constraint_period_s - SAME_INSTANT_S;
+        if still && c.zero_velocity {
+            let m = sensors::ZeroRate {
+                sigma: c.zero_rate_sigma,
+            };
+            applied.push((Sensor::ZeroRate, self.apply(t, &m, &[0.0; 3], None)?));
+            if due(self.last_zero_velocity) {
+                let m = sensors::BodyVelocity {
+                    axes: vec![0, 1, 2],
+                    sigmas: vec![c.zero_velocity_sigma; 3],
+                    lever_arm: params.lever_arm,
+                };
+                let gate = self.gates.zero_velocity;
+                applied.push((Sensor::ZeroVelocity, self.apply(t, &m, &[0.0; 3], gate)?));
+                self.last_zero_velocity = t;
+            }
+        } else if !still && c.nonholonomic && due(self.last_nonholonomic) {
+            let m = sensors::BodyVelocity {
+                axes: vec![1, 2],
+                sigmas: vec![c.nonholonomic_sigma_y, c.nonholonomic_sigma_z],
+                lever_arm: params.lever_arm,
+            };
+            let gate = self.gates.nonholonomic;
+            applied.push((Sensor::Nonholonomic, self.apply(t, &m, &[0.0; 2], gate)?));
+            self.last_nonholonomic = t;
+        }
+        Ok(ImuReport {
+            gyro: g,
+            accel: a,
+            still,
+            constraints: applied,
+        })
     }
 
     /// Inclinometer: roll and pitch, rad.
@@ -200,7 +348,7 @@ impl RoverFilter {
         let params = self.params.clone();
         self.apply(
             t,
-            &model::Inclinometer(&params),
+            &sensors::Inclinometer(&params),
             &[roll, pitch],
             self.gates.inclinometer,
         )
@@ -215,7 +363,11 @@ impl RoverFilter {
     ) -> Result<UpdateReport, FusionError> {
         let params = self.params.clone();
         let z = [velocity[0], velocity[1], velocity[2], yaw_rate];
-        self.apply(t, &model::Odometry(&params), &z, self.gates.odometry)
+        check_finite("measurement", &z)?;
+        let speed = Vector3::from(velocity).norm();
+        self.detector
+            .odometry(&self.constraints, t, speed, yaw_rate);
+        self.apply(t, &sensors::Odometry(&params), &z, self.gates.odometry)
     }
 
     /// Marks a camera image at time `t`: the pose at `t` becomes the clone the next VME motion
@@ -261,7 +413,7 @@ impl RoverFilter {
             rotation[1],
             rotation[2],
         ];
-        let m = model::Vme {
+        let m = sensors::Vme {
             cov: cov.clone(),
             lever_arm: self.params.lever_arm,
         };
@@ -284,9 +436,10 @@ impl RoverFilter {
                 got: cov.nrows(),
             });
         }
-        let m = model::Position {
+        let m = sensors::Position {
             cov: cov.clone(),
             lever_arm: self.params.lever_arm,
+            antenna: self.params.antenna,
         };
         self.apply(t, &m, &position, self.gates.position)
     }
@@ -388,16 +541,55 @@ pub struct RunOutput {
     pub diagnostics: Vec<Diagnostic>,
     /// VME motions refused because their `t0` was not the clone's time (e.g. an image dropped).
     pub vme_unmatched: usize,
+    /// Measurements before the filter's start time, left out (see [`RunOptions::skip_before_t0`]).
+    pub skipped_before_t0: usize,
+    /// The still intervals `(start, end)` the detector found.
+    pub still: Vec<(f64, f64)>,
+}
+
+/// How a batch run treats its events.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOptions {
+    /// Record the state after every `output_every`-th distinct time (and the last).
+    pub output_every: usize,
+    /// Leave out (and count) measurements before the filter's start time instead of refusing the
+    /// run: a real log's sensors start at different times, and a filter started at the first IMU
+    /// sample sees a fix from before it.
+    pub skip_before_t0: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            output_every: 1,
+            skip_before_t0: true,
+        }
+    }
 }
 
 /// Runs the filter over `events` (sorted here by time, stable), from `filter`'s state, recording
-/// the state after every `output_every`-th distinct time (and the last).
+/// the state after every `options.output_every`-th distinct time (and the last).
 pub fn run(
     mut filter: RoverFilter,
     mut events: Vec<Event>,
-    output_every: usize,
+    options: &RunOptions,
 ) -> Result<RunOutput, FusionError> {
-    let output_every = output_every.max(1);
+    let output_every = options.output_every.max(1);
+    let t0 = filter.time();
+    let before = events
+        .iter()
+        .filter(|e| e.time() < t0 - SAME_INSTANT_S)
+        .count();
+    if before > 0 {
+        if !options.skip_before_t0 {
+            let t = events
+                .iter()
+                .map(|e| e.time())
+                .fold(f64::INFINITY, f64::min);
+            return Err(FusionError::OutOfOrder { t, current: t0 });
+        }
+        events.retain(|e| e.time() >= t0 - SAME_INSTANT_S);
+    }
     let mut distinct = 0usize;
     events.sort_by(|a, b| a.time().total_cmp(&b.time()).then(a.kind().cmp(&b.kind())));
     let mut out = RunOutput {
@@ -407,6 +599,8 @@ pub fn run(
         pose_cov: Vec::new(),
         diagnostics: Vec::new(),
         vme_unmatched: 0,
+        skipped_before_t0: before,
+        still: Vec::new(),
     };
     let mut pose_index = [0usize; 6];
     for i in 0..3 {
@@ -423,13 +617,23 @@ pub fn run(
         }
         let result = match e {
             Event::Imu { t, gyro, accel } => {
-                let (g, a) = filter.update_imu(*t, *gyro, *accel)?;
-                out.diagnostics.push(Diagnostic {
-                    t: *t,
-                    sensor: Sensor::Gyro,
-                    report: g,
-                });
-                Some((Sensor::Accel, a))
+                let rep = filter.update_imu(*t, *gyro, *accel)?;
+                let parts = [(Sensor::Gyro, rep.gyro), (Sensor::Accel, rep.accel)];
+                for (sensor, r) in parts.into_iter().filter_map(|(s, r)| r.map(|r| (s, r))) {
+                    out.diagnostics.push(Diagnostic {
+                        t: *t,
+                        sensor,
+                        report: r,
+                    });
+                }
+                for (sensor, report) in rep.constraints {
+                    out.diagnostics.push(Diagnostic {
+                        t: *t,
+                        sensor,
+                        report,
+                    });
+                }
+                None
             }
             Event::Inclinometer { t, roll, pitch } => Some((
                 Sensor::Inclinometer,
@@ -484,6 +688,7 @@ pub fn run(
             }));
         }
     }
+    out.still = filter.still_intervals();
     Ok(out)
 }
 

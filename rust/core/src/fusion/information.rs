@@ -79,12 +79,19 @@ fn symmetrise(m: &DMatrix<f64>) -> DMatrix<f64> {
     (m + m.transpose()) * 0.5
 }
 
+/// A Cholesky factor of the symmetrised `m`: a non-finite or indefinite matrix is an input error.
 fn chol(m: &DMatrix<f64>, what: &str) -> Result<Cholesky<f64, Dyn>, FusionError> {
     if m.iter().any(|v| !v.is_finite()) {
         return Err(FusionError::NonFinite { what: what.into() });
     }
     Cholesky::new(symmetrise(m))
         .ok_or_else(|| FusionError::NotPositiveDefinite { what: what.into() })
+}
+
+/// As [`chol`] for a matrix the filter computed itself: a failure there is the filter's own
+/// numerical breakdown ([`FusionError::Numerical`]), not the caller's input.
+fn chol_internal(m: &DMatrix<f64>, what: &str) -> Result<Cholesky<f64, Dyn>, FusionError> {
+    chol(m, what).map_err(|_| FusionError::Numerical { what: what.into() })
 }
 
 impl InformationFilter {
@@ -153,13 +160,13 @@ impl InformationFilter {
             }
         }
         if x_pred.len() != n || x_pred.iter().any(|v| !v.is_finite()) {
-            return Err(FusionError::NonFinite {
+            return Err(FusionError::Numerical {
                 what: "predicted state".into(),
             });
         }
         let p_pred = symmetrise(&(sandwich(f, self.cached_covariance()) + q));
-        let info = symmetrise(&chol(&p_pred, "predicted covariance")?.inverse());
-        self.factor = chol(&info, "predicted information matrix")?;
+        let info = symmetrise(&chol_internal(&p_pred, "predicted covariance")?.inverse());
+        self.factor = chol_internal(&info, "predicted information matrix")?;
         self.info = info;
         self.x = x_pred;
         // the predicted covariance is known: keep it (symmetrised, as the inverse would be)
@@ -195,11 +202,18 @@ impl InformationFilter {
                 got: h.nrows(),
             });
         }
+        // the caller's noise first: an indefinite R is bad input, not a diverged filter
+        let r_chol = chol(&r, "measurement noise")?;
         let nu = model.residual(z, &model.h(&self.x));
+        if nu.iter().any(|v| !v.is_finite()) {
+            return Err(FusionError::Numerical {
+                what: "innovation".into(),
+            });
+        }
         // H P H^T with P = Y^-1 through the kept factor (no inverse)
         let ph = self.factor.solve(&h.transpose());
         let s = symmetrise(&(&h * ph + &r));
-        let s_chol = chol(&s, "innovation covariance")?;
+        let s_chol = chol_internal(&s, "innovation covariance")?;
         let nis = (nu.transpose() * s_chol.solve(&nu))[(0, 0)];
         if let Some(g) = gate {
             if nis > g {
@@ -210,11 +224,11 @@ impl InformationFilter {
                 });
             }
         }
-        let r_inv = chol(&r, "measurement noise")?.inverse();
+        let r_inv = r_chol.inverse();
         let ht_rinv = h.transpose() * &r_inv;
         // Y+ = Y + H^T R^-1 H ;  x+ = x + (Y+)^-1 H^T R^-1 nu
         let info = symmetrise(&(&self.info + &ht_rinv * &h));
-        let factor = chol(&info, "updated information matrix")?;
+        let factor = chol_internal(&info, "updated information matrix")?;
         let dx = factor.solve(&(&ht_rinv * &nu));
         self.info = info;
         self.factor = factor;

@@ -4,18 +4,32 @@
 //!   updates add, as the paper's distributed scheme needs.
 //! - [`MeasurementModel`]: a sensor is an implementation (`h`, its Jacobian, its noise, and the
 //!   residual, where angle wrapping hooks in).
-//! - [`model`]: the paper's state (pose, velocity, rates, accelerations, biases, scale errors as
-//!   Gauss-Markov processes, and a clone of the pose for VME) and its sensors (IMU, inclinometer,
-//!   3D-Odometry, VME, position fixes).
+//! - [`state`]: the paper's state (pose, velocity, rates, accelerations, biases, scale errors, and
+//!   a clone of the pose for VME) and its Euler-angle rotation algebra.
+//! - [`params`]: the process model and sensor noise, and how the IMU enters (input or measurement).
+//! - [`propagate`]: the prediction (strapdown integration, Gauss-Markov processes).
+//! - [`sensors`]: the measurement models (IMU, inclinometer, 3D-Odometry, VME, position fixes, and
+//!   a ground rover's motion constraints).
+//! - [`still`]: the still detector and the constraints' settings.
+//! - [`init`]: what a log says before the filter starts (static alignment, heading from a GNSS
+//!   course, the offset between two clocks).
+//! - [`monitor`]: windowed consistency tests of the innovations.
 //! - [`filter`]: the rover's filter online ([`RoverFilter`]) and over a whole log ([`filter::run`]).
 
 pub mod filter;
 pub mod information;
-pub mod model;
+pub mod init;
+pub mod monitor;
+pub mod params;
+pub mod propagate;
+pub mod sensors;
+pub mod state;
+pub mod still;
 
-pub use filter::{Event, Gates, RoverFilter, Sensor};
+pub use filter::{Event, Gates, ImuReport, RoverFilter, RunOptions, Sensor};
 pub use information::{InformationFilter, UpdateReport};
-pub use model::ModelParams;
+pub use params::ModelParams;
+pub use still::Constraints;
 
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
@@ -42,6 +56,10 @@ pub enum FusionError {
     /// A measurement older than the filter's time.
     #[error("t: {t} is before the filter's time {current}; measurements must come in time order")]
     OutOfOrder { t: f64, current: f64 },
+    /// The filter's own arithmetic broke down: a covariance it computed is no longer positive
+    /// definite or finite (a diverging filter, or parameters that make it ill-conditioned).
+    #[error("{what}: the filter's covariance is no longer finite and positive definite (the filter diverged; check the noise parameters and the measurements' units)")]
+    Numerical { what: String },
     /// A VME motion whose first image is not the clone's.
     #[error("t0: the VME motion starts at {t0} but the filter's clone is of the image at {clone}; mark_image(t0) first")]
     NoClone { t0: f64, clone: f64 },
