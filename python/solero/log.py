@@ -16,7 +16,16 @@ stream           fields (shape per sample, unit)
 ``stereo``       ``left``, ``right`` (H, W) uint8: rectified grey images
 ``truth``        ``poses`` (7,): ``world_from_body`` as ``x y z qw qx qy qz`` (simulator or mocap)
 ``wheels``       ``slip`` (6,) (longitudinal slip ratio); ``normal_force`` (6,) N (simulator only)
+``gnss``         ``latitude`` () deg; ``longitude`` () deg (WGS84); ``altitude`` () m above the WGS84
+                 ellipsoid (as ``sensor_msgs/NavSatFix``, not above sea level); ``cov`` (3, 3) m²:
+                 NavSatFix's ``position_covariance``, row-major over east, north, up. Optional:
+                 ``status`` () NavSatStatus (-1 no fix, 0 fix, 1 SBAS, 2 GBAS); ``cov_type`` ()
+                 NavSatFix's ``position_covariance_type`` (0 unknown, 1 approximated, 2 diagonal, 3 known)
 ===============  ==============================================================================
+
+With GNSS the world frame is local east-north-up at ``meta["enu_origin"]`` = ``[lat_deg, lon_deg,
+alt_m]`` (x east, y north, z up): :func:`solero.io.gnss_fixes` turns a ``gnss`` stream into the
+position fixes the filter takes.
 
 Any other stream name (a Python identifier) is accepted with the same generic rules. ``meta`` is a
 JSON-serialisable dict (rover geometry, camera calibration, noise settings, seed, source, ...).
@@ -62,6 +71,7 @@ STANDARD_STREAMS: dict[str, dict[str, tuple[str, tuple[int | None, ...]]]] = {
     "stereo": {"left": ("u1", (None, None)), "right": ("u1", (None, None))},
     "truth": {"poses": ("f", (7,))},
     "wheels": {"slip": ("f", (6,)), "normal_force": ("f", (6,))},
+    "gnss": {"latitude": ("f", ()), "longitude": ("f", ()), "altitude": ("f", ()), "cov": ("f", (3, 3))},
 }
 
 
