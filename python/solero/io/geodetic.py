@@ -48,7 +48,7 @@ def _check_geodetic(lat: np.ndarray, lon: np.ndarray, alt: np.ndarray, names: Se
         bad = np.abs(arr) > bound
         if np.any(bad):
             i = int(np.argmax(bad))
-            raise InputError(f"{name}: expected degrees in [-{bound:g}, {bound:g}], got {arr[i]!r} at index {i}")
+            raise InputError(f"{name}: expected degrees in [-{bound:g}, {bound:g}], got {float(arr[i])!r} at index {i}")
 
 
 def _origin(origin: object, name: str = "origin") -> tuple[float, float, float]:
@@ -219,7 +219,7 @@ def geodetic_from_utm(
         bad = (arr < lo) | (arr > hi) if name == "northing" else (arr <= lo) | (arr >= hi)
         if np.any(bad):
             i = int(np.argmax(bad))
-            raise InputError(f"{name}: expected UTM metres in [{lo:g}, {hi:g}], got {arr[i]!r} at index {i}")
+            raise InputError(f"{name}: expected UTM metres in [{lo:g}, {hi:g}], got {float(arr[i])!r} at index {i}")
     lon, lat = Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(e, n)
     return np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64)
 
