@@ -7,7 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from . import __version__
-from .errors import SoleroError
+from .errors import InputError, SoleroError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -33,7 +33,159 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--distance", type=float, default=3.5, help="metres per run (default: %(default)s)")
     w.add_argument("--workers", type=int, default=2, help="local processes (default: %(default)s)")
     w.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:port)")
+    f = sub.add_parser(
+        "fuse",
+        help="fuse a log's sensors (a SensorLog .npz or a ROS 1/2 bag) into a trajectory file",
+        description=(
+            "Read a SensorLog (.npz) or a ROS bag (a ROS 1 .bag, or a ROS 2 bag directory with .db3 or .mcap "
+            "storage), fuse the chosen sensors with the Extended Information Filter, and write the trajectory "
+            "as TUM (t x y z qx qy qz qw) or as nav_msgs/Odometry in a bag. With gnss the world frame is local "
+            "east-north-up at the first fix. Times from a bag are written on the bag's clock (seconds since "
+            "the epoch) unless --relative-time."
+        ),
+    )
+    f.add_argument("input", metavar="LOG_OR_BAG", help="a SensorLog .npz, a ROS 1 .bag, or a ROS 2 bag directory")
+    f.add_argument(
+        "--sensors",
+        default="imu,gnss",
+        help=f"comma-separated, from {', '.join(FUSE_SENSORS)} (default: %(default)s)",
+    )
+    f.add_argument("--out", required=True, metavar="FILE", help="the trajectory: .tum/.txt (TUM) or .bag (ROS 1)")
+    f.add_argument(
+        "--out-format",
+        choices=["auto", "tum", "ros1", "ros2", "ros2-mcap"],
+        default="auto",
+        help="auto: ROS 1 for .bag, else TUM; ros2/ros2-mcap write a ROS 2 bag directory (default: %(default)s)",
+    )
+    f.add_argument(
+        "--topics",
+        metavar="KEY=TOPIC,...",
+        help="bags: stream keys to topics, e.g. imu=/imu/data,gnss=/fix,joints=/joint_states "
+        "(default: the only topic of each message type)",
+    )
+    f.add_argument(
+        "--joint-names",
+        metavar="KEY=NAME,...",
+        help="bags: solero joint keys to the rover's joint names (wheel_front=..., bogie_left=..., fork=...)",
+    )
+    f.add_argument(
+        "--time",
+        choices=["header", "message"],
+        default="header",
+        help="bags: the messages' header stamps or the bag's record times (default: %(default)s)",
+    )
+    f.add_argument(
+        "--disorder",
+        choices=["drop", "error"],
+        default="drop",
+        help="bags: drop (and count) or refuse messages whose time does not increase (default: %(default)s)",
+    )
+    f.add_argument("--relative-time", action="store_true", help="write times relative to the log's first sample")
+    f.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+#: Sensor names of ``solero fuse`` (``gnss``: the log's ``gnss`` stream as position fixes).
+FUSE_SENSORS = ("imu", "inclinometer", "odometry", "gnss")
+
+
+def fusion_arguments(log: object, sensors: Sequence[str]) -> tuple[tuple[str, ...], dict]:
+    """``solero fuse``'s sensor names as :func:`solero.fusion.run`'s ``sensors`` and keyword arguments.
+
+    The one place that knows how a command-line sensor reaches the filter: ``gnss`` is fused as
+    ``"position"`` with ``fixes=solero.io.gnss_fixes(log)``.
+    """
+    out: list[str] = []
+    kwargs: dict = {}
+    for s in sensors:
+        if s == "gnss":
+            from .io import gnss_fixes
+
+            out.append("position")
+            kwargs["fixes"] = gnss_fixes(log)
+        else:
+            out.append(s)
+    return tuple(out), kwargs
+
+
+def _pairs(text: str | None, option: str) -> dict[str, str]:
+    """``a=b,c=d`` as a dict; a pair's value may hold ``:`` (``stereo=/left:/right``)."""
+    if text is None:
+        return {}
+    out: dict[str, str] = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise InputError(f"{option}: expected KEY=VALUE pairs separated by commas, got {item!r}")
+        if key.strip() in out:
+            raise InputError(f"{option}: {key.strip()!r} given twice")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _fuse(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .fusion import run
+    from .io import read_rosbag, write_rosbag
+    from .log import SensorLog
+    from .trajectory import Trajectory
+
+    sensors = tuple(s.strip() for s in args.sensors.split(",") if s.strip())
+    if not sensors or any(s not in FUSE_SENSORS for s in sensors) or len(set(sensors)) != len(sensors):
+        raise InputError(f"--sensors: expected distinct names from {', '.join(FUSE_SENSORS)}, got {args.sensors!r}")
+    out = Path(args.out)
+    fmt = args.out_format
+    if fmt == "auto":
+        fmt = "ros1" if out.suffix == ".bag" else "tum"
+    if fmt == "tum" and out.suffix == ".bag":
+        raise InputError(f"--out: {out} ends in .bag but --out-format is tum")
+    if out.is_dir() and not (fmt.startswith("ros2") and (out / "metadata.yaml").is_file()):
+        raise InputError(f"--out: {out} is an existing directory; expected a file name (e.g. {out / 'fused.tum'})")
+    source = Path(args.input)
+    topics = _pairs(args.topics, "--topics")
+    if "stereo" in topics:
+        left, sep, right = topics["stereo"].partition(":")
+        if not sep:
+            raise InputError(f"--topics: stereo expects LEFT:RIGHT topics, got {topics['stereo']!r}")
+        topics["stereo"] = (left, right)  # type: ignore[assignment]
+    joint_names = _pairs(args.joint_names, "--joint-names")
+    if source.suffix == ".npz":
+        if topics or joint_names:
+            raise InputError("--topics and --joint-names apply to bags; a .npz SensorLog has its streams already")
+        log = SensorLog.load(source)
+    else:
+        log = read_rosbag(
+            source,
+            topics or None,
+            time=args.time,
+            joint_names=joint_names or None,
+            disorder=args.disorder,
+            progress=not args.no_progress,
+        )
+    fusion_sensors, kwargs = fusion_arguments(log, sensors)
+    result = run(log, sensors=fusion_sensors, **kwargs)
+    traj = result.trajectory
+    origin_ns = 0 if args.relative_time else int(log.meta.get("rosbag", {}).get("time_origin_ns", 0))
+    if fmt == "tum":
+        shifted = traj if origin_ns == 0 else Trajectory(traj.t + origin_ns / 1e9, traj.poses, name=traj.name)
+        shifted.to_tum(out)
+    else:
+        # REP 105: "map" is the world-fixed (here ENU) frame GNSS ties to, "odom" the drifting one.
+        frame = "map" if "gnss" in sensors else "odom"
+        write_rosbag(
+            out,
+            traj,
+            version="ros1" if fmt == "ros1" else "ros2",
+            storage="mcap" if fmt == "ros2-mcap" else "sqlite3",
+            frame_id=frame,
+            time_origin_ns=origin_ns,
+        )
+    dropped = log.meta.get("rosbag", {}).get("dropped", {})
+    if dropped:
+        print(f"note: dropped messages whose time did not increase: {dropped}")
+    print(f"fused {len(traj)} poses over {traj.duration:.1f} s ({'+'.join(sensors)}) -> {out}")
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -66,6 +218,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             r = run_sweep(cells, args.out, workers=args.workers, scheduler=args.scheduler, progress=report)
             print(f"{len(r['ran'])} cell(s) run, {len(r['skipped'])} already done; table: {r['table']}")
             return 0
+        if args.command == "fuse":
+            try:
+                return _fuse(args)
+            except OSError as exc:  # a missing input, an unwritable output: one line, no traceback
+                raise InputError(str(exc)) from None
         if args.command == "experiments":
             from .experiments import PAPER_CLAIMS, registry
 
