@@ -470,6 +470,32 @@ def test_non_increasing_stamps_raise_on_request(tmp_path):
     assert solero.io.read_rosbag(path, {"imu": "/imu"}, time="message", disorder="error").imu.n == 6
 
 
+def test_unstamped_messages_are_refused_with_header_time(tmp_path):
+    """A header stamp of 0 (a driver that does not stamp) would put the origin at 1970: refused,
+    pointing at time='message', which reads the same bag."""
+    ts = typestore("ros1")
+    msgs = [(T0_NS + k * 10**7, make_imu(ts, 0, (k, 0, 0), (0, 0, 9.8))) for k in range(5)]
+    path = write_bag(tmp_path / "nostamp.bag", "ros1", {"/imu": ("sensor_msgs/msg/Imu", msgs)})
+    with pytest.raises(FileFormatError, match=r"/imu: a message has header stamp 0 .* time='message'"):
+        solero.io.read_rosbag(path, {"imu": "/imu"})
+    log = solero.io.read_rosbag(path, {"imu": "/imu"}, time="message")
+    assert log.imu.n == 5 and np.allclose(np.diff(log.imu.t), 0.01, atol=1e-15)
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_a_window_reads_only_its_messages(bags, fmt):
+    """window_s=(0.3, 0.6): the IMU samples recorded 0.3-0.6 s after the bag's first record, no others."""
+    path, syn = bags[fmt]
+    log = solero.io.read_rosbag(path, {"imu": "/imu/data"}, window_s=(0.3, 0.6), time="message", time_origin=0)
+    first = min(T0_NS, *(int(r[0]) for r in syn.record.values()))  # the String on /rosout_like is first
+    rec = syn.record["imu"]
+    want = rec[(rec >= first + 300_000_000) & (rec < first + 600_000_000)]
+    assert len(want) == 30 and np.array_equal(log.imu.t, seconds(want, 0))
+    assert log.meta["rosbag"]["window_s"] == [0.3, 0.6]
+    with pytest.raises(InputError, match="window_s: expected finite seconds 0 <= start < stop"):
+        solero.io.read_rosbag(path, {"imu": "/imu/data"}, window_s=(0.6, 0.3))
+
+
 def test_fixes_without_a_fix_are_dropped_and_counted(tmp_path):
     ts = typestore("ros2-mcap")
     cov = np.eye(3) * 1e-4

@@ -226,6 +226,7 @@ def read_rosbag(
     disorder: str = "drop",
     enu_origin: object | None = None,
     unwrap_wheels: bool = False,
+    window_s: tuple[float, float] | None = None,
     progress: bool = False,
 ) -> SensorLog:
     """A ROS 1 or ROS 2 bag as a :class:`~solero.SensorLog` (streams as in the module docstring).
@@ -249,6 +250,9 @@ def read_rosbag(
         disorder: ``"drop"`` or ``"error"``: what a non-increasing time within a stream does.
         enu_origin: ``(lat_deg, lon_deg, alt_m)`` for ``meta["enu_origin"]``; default the first fix.
         unwrap_wheels: unwrap wheel angles that the driver wraps to (-π, π].
+        window_s: ``(start, stop)``: read only the messages recorded in ``[start, stop)`` seconds
+            after the bag's first record (record time, whatever ``time`` says; the storage's index
+            skips the rest, so a slice of a large bag costs only its own messages).
         progress: show a progress bar (tqdm) over the messages read.
 
     Returns:
@@ -273,6 +277,13 @@ def read_rosbag(
         isinstance(time_origin, bool) or not isinstance(time_origin, (int, np.integer)) or time_origin < 0
     ):
         raise InputError(f"time_origin: expected 'first' or integer nanoseconds >= 0, got {time_origin!r}")
+    if window_s is not None:
+        try:
+            w0, w1 = (float(v) for v in window_s)  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            raise InputError(f"window_s: expected (start, stop) seconds, got {window_s!r}") from None
+        if not (math.isfinite(w0) and math.isfinite(w1) and 0 <= w0 < w1):
+            raise InputError(f"window_s: expected finite seconds 0 <= start < stop, got {window_s!r}")
     if isinstance(pair_tolerance_s, bool) or not (
         isinstance(pair_tolerance_s, (int, float)) and math.isfinite(pair_tolerance_s) and pair_tolerance_s >= 0
     ):
@@ -325,13 +336,24 @@ def read_rosbag(
                     route.setdefault(t, []).append(c)
             conns = [c for t in route for c in reader.topics[t].connections]
             total = sum(counts[t] for t in route)
-            from tqdm.auto import tqdm
+            from tqdm import tqdm
 
+            start = stop = None
+            if window_s is not None:
+                start, stop = (reader.start_time + round(v * 1e9) for v in window_s)
+                total = None  # unknown until read
             bar = tqdm(total=total, unit="msg", desc=f"reading {loc.name}", disable=not progress, leave=False)
             try:
-                for conn, record_ns, raw in reader.messages(connections=conns):
+                for conn, record_ns, raw in reader.messages(connections=conns, start=start, stop=stop):
                     msg = reader.deserialize(raw, conn.msgtype)
                     stamp = stamp_ns(msg) if time == "header" else int(record_ns)
+                    if stamp == 0 and time == "header":
+                        # An unstamped message (a driver that leaves the header empty): as a time it
+                        # would put the log's origin at 1970 and every later time at 1.7e9 s.
+                        raise FileFormatError(
+                            f"{conn.topic}: a message has header stamp 0 (its driver did not stamp it); "
+                            "read with time='message' to use the bag's record times"
+                        )
                     for c in route[conn.topic]:
                         c.add(conn.topic, stamp, msg)
                     bar.update()
@@ -369,6 +391,7 @@ def read_rosbag(
             "msgtypes": {t: available[t] for t in route},
             "time": time,
             "time_origin_ns": origin,
+            "window_s": None if window_s is None else [w0, w1],
             "disorder": disorder,
             "dropped": {k: v for k, v in order.dropped.items() if v},
             "frames": frames,
