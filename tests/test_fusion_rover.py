@@ -74,10 +74,33 @@ def _apply(f, e):
     return f.update_vme(t0, t, tr, rv, cov)
 
 
-def test_the_eif_matches_the_filterpy_ekf_at_every_step(step_log):
-    # nonzero bias means, so that both filters' reversion of the biases to them is compared too
+#: The reference has no still detector: the core's motion constraints and window noise off.
+NO_CONSTRAINTS = {"zero_velocity": False, "nonholonomic": False, "accel_noise_from_window": False}
+
+
+@pytest.mark.parametrize(
+    "gyro_input, accel_input", [(True, False), (False, False), (True, True)], ids=["default", "paper", "strapdown"]
+)
+def test_the_eif_matches_the_filterpy_ekf_at_every_step(step_log, gyro_input, accel_input):
+    # nonzero bias means, so that both filters' reversion of the biases to them is compared too; a
+    # mounting rotation and a GNSS antenna away from the IMU, so that both are compared
+    q = np.array([0.98, 0.1, -0.12, 0.13])
+    q /= np.linalg.norm(q)
     params = F.params_for(
-        step_log, gate_vme=None, gyro_bias_mean_x=3e-3, gyro_bias_mean_z=-2e-3, accel_bias_mean_y=0.02
+        step_log,
+        gate_vme=None,
+        gyro_bias_mean_x=3e-3,
+        gyro_bias_mean_z=-2e-3,
+        accel_bias_mean_y=0.02,
+        gyro_input=gyro_input,
+        accel_input=accel_input,
+        imu_qw=q[0],
+        imu_qx=q[1],
+        imu_qy=q[2],
+        imu_qz=q[3],
+        antenna_x=0.1,
+        antenna_z=0.3,
+        **NO_CONSTRAINTS,
     )
     x0, P0 = F.initial_state(step_log.meta["initial_pose"], params=params)
     t0 = min(step_log.imu.t[0], step_log.inclinometer.t[0]) - 0.01
@@ -102,11 +125,12 @@ def test_the_eif_matches_the_filterpy_ekf_at_every_step(step_log):
 
 
 def test_the_batch_run_equals_the_online_filter(step_log):
-    """solero.fusion.run (one call into Rust) gives what the online object gives, event by event."""
+    """solero.fusion.run (one call into Rust) gives what the online object gives, event by event
+    (the still detector and its constraints included)."""
     params = F.params_for(step_log)
     t0 = float(step_log.encoders.t[0]) - 0.01
-    res = F.run(step_log, params=params, t0=t0)
     x0, P0 = F.initial_state(step_log.meta["initial_pose"], params=params)
+    res = F.run(step_log, params=params, t0=t0, x0=x0, P0=P0)
     f = F.RoverFilter(t0, x0, P0, params)
     events = [e for e in _events(step_log, with_vme=False) if e[2] != "position"]
     last = {}
@@ -202,6 +226,9 @@ def test_euroc_imu_with_position_fixes_tracks_attitude_and_gyro_biases(shared_da
         rate_tau_s=1e4, rate_sigma=274.0, acceleration_tau_s=1e4, acceleration_sigma=141.0,
         gyro_sigma=0.14, accel_sigma=4.0, gyro_bias_sigma=3e-3, accel_bias_tau_s=1e5, accel_bias_sigma=0.5,
         gyro_bias_mean_x=bias0[0], gyro_bias_mean_y=bias0[1], gyro_bias_mean_z=bias0[2], velocity_noise=1e-3,
+        nonholonomic=False, zero_velocity=False,  # a MAV, not a wheeled rover: sideways and up as it likes; its
+        # gyro and accelerometer sigmas are its propeller vibration, against which the still detector would
+        # take a hover for rest
     )  # fmt: skip
     x0, P0 = F.initial_state(np.concatenate([gt[0, 1:4], q_gt[0]]), params=params, attitude_sigma=0.05, yaw_sigma=0.05)
     x0[F.STATE["bg"]] = bias0
@@ -253,7 +280,8 @@ def test_a_lower_output_rate_records_the_same_states(step_log):
 
 def test_a_million_imu_samples_keep_the_filter_positive_definite():
     """Issue #9's long run: 10^6 IMU samples (83 min at 200 Hz) with the inclinometer and odometry
-    through the batch filter, 2.3 million updates. A failed Cholesky factorisation of the
+    through the batch filter, 1.35 million updates (the gyros drive the prediction; the accelerometers,
+    the inclinometer, odometry and the motion constraints update). A failed Cholesky factorisation of the
     information matrix (not positive definite) is an error of the run; every recorded state is
     finite and every variance positive. About 80 s here (``benches/bench_fusion_long.py`` times it)."""
     import sys
@@ -266,7 +294,8 @@ def test_a_million_imu_samples_keep_the_filter_positive_definite():
     assert len(log.imu.t) == 1_000_000
     res = F.run(log, ("imu", "inclinometer", "odometry"), odometry=odo, output_every=5000)
     print(f"\n{len(log.imu.t)} IMU samples, {len(res.diagnostics['t'])} updates, {len(res.trajectory)} outputs")
-    assert len(res.diagnostics["t"]) > 2_000_000
+    n_odo = len(F.odometry_measurements(odo, 5)[0])
+    assert len(res.diagnostics["t"]) >= len(log.imu.t) + len(log.inclinometer.t) + n_odo, "every measurement updated"
     assert np.all(np.isfinite(res.states)) and np.all(np.isfinite(res.std))
     assert np.all(res.std > 0)
     assert np.all(res.diagnostics["accepted"]), "no update refused: the estimate stayed consistent with the readings"

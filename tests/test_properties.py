@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from solero import FileFormatError, InputError, SensorLog, Trajectory, _core
+from solero.errors import NumericalError
 from solero import evaluate as ev
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -26,10 +27,11 @@ arrays = hnp.arrays(
 
 
 def finite_or_refused(call):
-    """Run ``call``; it must return finite numbers or raise a clear InputError/TypeError."""
+    """Run ``call``; it must return finite numbers or raise a clear InputError/TypeError (or say
+    that the filter's arithmetic broke down, NumericalError)."""
     try:
         out = call()
-    except (InputError, TypeError) as exc:
+    except (InputError, TypeError, NumericalError) as exc:
         assert str(exc), "errors carry a message"
         return None
     values = out.values() if isinstance(out, dict) else (out if isinstance(out, tuple) else (out,))

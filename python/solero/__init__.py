@@ -11,7 +11,7 @@ y left, z up at the rover centre O. Poses are rows ``x y z qw qx qy qz``.
 from __future__ import annotations
 
 from . import _core, evaluate, odometry, traction, vision
-from .errors import FileFormatError, InputError, SoleroError
+from .errors import FileFormatError, InputError, NumericalError, SoleroError
 from .log import SCHEMA_VERSION, SensorLog
 from .trajectory import Trajectory
 

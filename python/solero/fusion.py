@@ -65,18 +65,23 @@ from .log import SensorLog
 from .trajectory import Trajectory
 
 __all__ = [
+    "DIAGNOSTIC_SENSORS",
     "SENSORS",
     "STATE",
     "FilterParams",
     "FusionResult",
     "InformationFilter",
     "RoverFilter",
+    "clock_offset",
+    "consistency",
+    "heading_from_course",
     "imu_point_to_o",
     "initial_state",
     "model_monte_carlo",
     "odometry_measurements",
     "params_for",
     "run",
+    "static_alignment",
     "vme_measurements",
 ]
 
@@ -87,20 +92,51 @@ RoverFilter = _core.RoverFilter
 #: State blocks: name -> slice into the 30-vector.
 STATE: dict[str, slice] = {name: slice(start, start + n) for name, start, n in _core.STATE_LAYOUT}
 N_STATE = 30
-SENSORS = ("imu", "inclinometer", "odometry", "vme", "position")
-#: The sensors of the diagnostics table (the IMU is two updates, gyros and accelerometers).
-DIAGNOSTIC_SENSORS = ("gyro", "accel", "inclinometer", "odometry", "vme", "position")
+SENSORS = ("imu", "inclinometer", "odometry", "vme", "position", "gnss")
+#: The sensors of the diagnostics table: the IMU's two halves where they are measurements, the
+#: other sensors, and the motion constraints (zero velocity, zero rate, non-holonomic).
+DIAGNOSTIC_SENSORS = tuple(_core.SENSOR_NAMES)
 
 
-def params_for(log: SensorLog | None = None, **overrides: float | None) -> _core.FilterParams:
-    """:class:`FilterParams` for a log: the lever arm from ``log.meta["imu_position"]`` (the IMU's
-    position relative to O in the body frame, which the simulator records), then ``overrides``."""
-    kw: dict[str, float | None] = {}
-    if log is not None and "imu_position" in log.meta:
-        arm = float_array(log.meta["imu_position"], "log.meta['imu_position']", (3,))
+#: The spread of a MEMS IMU's turn-on biases (rad/s, m/s²): the default start uncertainty of the
+#: biases where no static alignment measures them.
+TURN_ON_GYRO_BIAS_SIGMA = 0.01
+TURN_ON_ACCEL_BIAS_SIGMA = 0.03
+
+
+def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -> _core.FilterParams:
+    """:class:`FilterParams` for a log, then ``overrides``: the IMU's mounting from
+    ``log.meta["body_from_imu"]`` (``x y z qw qx qy qz``: the IMU's position relative to O and its
+    rotation, body frame) or, without a rotation, ``log.meta["imu_position"]`` (the lever arm alone,
+    which the simulator records); the GNSS antenna's position relative to O from
+    ``log.meta["gnss_antenna"]``."""
+    kw: dict[str, float | bool | None] = {}
+    meta = log.meta if log is not None else {}
+    if "body_from_imu" in meta:
+        pose = float_array(meta["body_from_imu"], "log.meta['body_from_imu']", (7,))
+        q = pose[3:]
+        if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
+            raise InputError(
+                f"log.meta['body_from_imu']: expected x y z qw qx qy qz with a unit quaternion, got norm {np.linalg.norm(q):.6g}"
+            )
+        kw.update(lever_arm_x=pose[0], lever_arm_y=pose[1], lever_arm_z=pose[2])
+        kw.update(imu_qw=q[0], imu_qx=q[1], imu_qy=q[2], imu_qz=q[3])
+    elif "imu_position" in meta:
+        arm = float_array(meta["imu_position"], "log.meta['imu_position']", (3,))
         kw.update(lever_arm_x=float(arm[0]), lever_arm_y=float(arm[1]), lever_arm_z=float(arm[2]))
+    if "gnss_antenna" in meta:
+        ant = float_array(meta["gnss_antenna"], "log.meta['gnss_antenna']", (3,))
+        kw.update(antenna_x=float(ant[0]), antenna_y=float(ant[1]), antenna_z=float(ant[2]))
+    kw = {k: float(v) for k, v in kw.items()}
     kw.update(overrides)
     return FilterParams(**kw)
+
+
+def _with(params: _core.FilterParams, **changes: float | bool | None) -> _core.FilterParams:
+    """A copy of ``params`` with ``changes``."""
+    d = params.to_dict()
+    d.update(changes)
+    return FilterParams(**d)
 
 
 def _lever_arm(params: _core.FilterParams) -> np.ndarray:
@@ -123,28 +159,41 @@ def imu_point_to_o(states: np.ndarray, params: _core.FilterParams) -> np.ndarray
 def initial_state(
     pose: object | None = None,
     *,
+    velocity: object | None = None,
+    gyro_bias: object | None = None,
+    accel_bias: object | None = None,
     position_sigma: float = 1e-3,
     velocity_sigma: float = 0.05,
     attitude_sigma: float = 0.02,
     yaw_sigma: float = 1e-3,
+    gyro_bias_sigma: float | None = None,
+    accel_bias_sigma: float | None = None,
     params: _core.FilterParams | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A mean and covariance to start the filter from: O at ``pose`` (``(7,)`` ``x y z qw qx qy qz``,
-    default the origin; the state's position is the IMU's, through the lever arm of ``params``), at
-    rest, the Gauss-Markov states at zero with their stationary variances.
+    default the origin; the state's position is the IMU's, through the lever arm of ``params``),
+    moving at ``velocity`` (``(3,)`` m/s, world frame; default at rest), with gyro and accelerometer
+    biases ``gyro_bias`` (rad/s) and ``accel_bias`` (m/s²) (``(3,)``, body frame; default the
+    parameters' bias means), the other Gauss-Markov states at zero with their stationary variances.
 
-    The heading's uncertainty defaults small because position tracking is relative to the start;
-    give ``yaw_sigma`` larger when the start heading is unknown.
+    The standard deviations are those of the start: position (m), velocity (m/s), roll and pitch,
+    yaw (rad), and the biases: the turn-on biases' spread (default 0.01 rad/s and 0.1 m/s², a MEMS
+    IMU's; their Gauss-Markov sigmas are the slower drift after it). :func:`run` measures the gyro
+    biases instead where the log starts still. The heading's defaults small
+    because position tracking is relative to the start; give ``yaw_sigma`` larger when the start
+    heading is unknown (:func:`run` takes it from a GNSS course when it has fixes).
     """
     sigmas = {
         "position_sigma": position_sigma,
         "velocity_sigma": velocity_sigma,
         "attitude_sigma": attitude_sigma,
         "yaw_sigma": yaw_sigma,
+        "gyro_bias_sigma": gyro_bias_sigma,
+        "accel_bias_sigma": accel_bias_sigma,
     }
     for name, v in sigmas.items():
-        if not (np.isfinite(v) and v > 0):
-            raise InputError(f"{name}: expected a finite standard deviation > 0, got {v}")
+        if v is not None and not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v > 0):
+            raise InputError(f"{name}: expected a finite standard deviation > 0, got {v!r}")
     params = params if params is not None else FilterParams()
     p = params.to_dict()
     x0 = np.zeros(N_STATE)
@@ -152,6 +201,14 @@ def initial_state(
         pq = float_array(pose, "pose", (7,))
         x0[STATE["att"]] = _core.euler_zyx_from_quat(pq[None, 3:])[0]
         x0[STATE["p"]] = pq[:3] + _rotations(x0[None, STATE["att"]])[0] @ _lever_arm(params)
+    if velocity is not None:
+        x0[STATE["v"]] = float_array(velocity, "velocity", (3,))
+    x0[STATE["bg"]] = [p[f"gyro_bias_mean_{c}"] for c in "xyz"]
+    x0[STATE["ba"]] = [p[f"accel_bias_mean_{c}"] for c in "xyz"]
+    if gyro_bias is not None:
+        x0[STATE["bg"]] = float_array(gyro_bias, "gyro_bias", (3,))
+    if accel_bias is not None:
+        x0[STATE["ba"]] = float_array(accel_bias, "accel_bias", (3,))
     x0[STATE["cp"]] = x0[STATE["p"]]
     x0[STATE["catt"]] = x0[STATE["att"]]
     var = np.zeros(N_STATE)
@@ -160,8 +217,8 @@ def initial_state(
     var[STATE["att"]] = [attitude_sigma**2, attitude_sigma**2, yaw_sigma**2]
     var[STATE["w"]] = p["rate_sigma"] ** 2
     var[STATE["a"]] = p["acceleration_sigma"] ** 2
-    var[STATE["bg"]] = p["gyro_bias_sigma"] ** 2
-    var[STATE["ba"]] = p["accel_bias_sigma"] ** 2
+    var[STATE["bg"]] = (gyro_bias_sigma if gyro_bias_sigma is not None else TURN_ON_GYRO_BIAS_SIGMA) ** 2
+    var[STATE["ba"]] = (accel_bias_sigma if accel_bias_sigma is not None else TURN_ON_ACCEL_BIAS_SIGMA) ** 2
     var[STATE["sgz"]] = p["gyro_scale_sigma"] ** 2
     var[STATE["sox"]] = var[STATE["soz"]] = p["odometry_scale_sigma"] ** 2
     var[STATE["cp"]] = var[STATE["p"]] + 1.0
@@ -211,12 +268,21 @@ class FusionResult:
             IMU's point).
         std: ``(N, 30)`` standard deviations.
         pose_cov: ``(N, 6, 6)`` covariance of (position, roll-pitch-yaw).
-        diagnostics: one row per update: ``t``, ``sensor`` (name), ``nis``, ``accepted``, ``dim``
-            (the measurement's dimension, the NIS's degrees of freedom).
+        diagnostics: one row per update: ``t``, ``sensor`` (name, from :data:`DIAGNOSTIC_SENSORS`),
+            ``nis``, ``accepted``, ``dim`` (the measurement's dimension, the NIS's degrees of freedom).
         vme_unmatched: VME motions dropped because their first image was not the filter's clone.
         odometry_frozen: times of the odometry measurements left out because the encoders were
             frozen while the rover was commanded to move (:func:`solero.odometry.frozen_encoders`):
             an encoder dropout, flagged.
+        still: ``(K, 2)`` the still intervals (start, end; s) the detector found; zero-velocity and
+            zero-rate updates were applied within them.
+        skipped_before_t0: measurements before the start time, left out (``skip_before_t0``).
+        monitor: the NIS monitor's windows, one row per sensor and window: ``sensor``, ``t0``,
+            ``t1``, ``statistic`` (summed NIS), ``dof``, ``lower``, ``upper`` (the two-sided
+            ``monitor_probability`` interval), ``flagged``.
+        start: how the filter was started: ``t0``, ``alignment`` (the static alignment's dict, or
+            None), ``heading`` (``"pose"``, ``"course"``, ``"given"`` or ``"unknown"``), ``yaw`` and
+            ``yaw_sigma`` (rad).
     """
 
     trajectory: Trajectory
@@ -226,6 +292,10 @@ class FusionResult:
     diagnostics: dict[str, np.ndarray]
     vme_unmatched: int
     odometry_frozen: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    still: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    skipped_before_t0: int = 0
+    monitor: dict[str, np.ndarray] = field(default_factory=dict)
+    start: dict = field(default_factory=dict)
 
     def sensor(self, name: str) -> dict[str, np.ndarray]:
         """The diagnostics rows of one sensor."""
@@ -233,6 +303,106 @@ class FusionResult:
             raise InputError(f"name: expected one of {DIAGNOSTIC_SENSORS}, got {name!r}")
         keep = self.diagnostics["sensor"] == name
         return {k: v[keep] for k, v in self.diagnostics.items()}
+
+    def flagged(self, sensor: str | None = None) -> list[tuple[str, float, float]]:
+        """The monitor's flagged windows merged into intervals ``(sensor, start, end)``: where a
+        sensor's summed NIS left its interval, consecutive windows as one (optionally of one
+        sensor)."""
+        if sensor is not None and sensor not in DIAGNOSTIC_SENSORS:
+            raise InputError(f"sensor: expected one of {DIAGNOSTIC_SENSORS} or None, got {sensor!r}")
+        return _merge_flagged(self.monitor, sensor)
+
+
+def _monitor_table(out: dict, prefix: str = "monitor_") -> dict[str, np.ndarray]:
+    codes = np.asarray(out[prefix + "sensor"], dtype=int)
+    names = np.array([*DIAGNOSTIC_SENSORS, ""])
+    table = {
+        "sensor": names[codes],
+        "t0": out[prefix + "t0"],
+        "t1": out[prefix + "t1"],
+        "statistic": out[prefix + "statistic"],
+        "dof": out[prefix + "dof"].astype(int),
+        "lower": out[prefix + "lower"],
+        "upper": out[prefix + "upper"],
+    }
+    table["flagged"] = (table["statistic"] < table["lower"]) | (table["statistic"] > table["upper"])
+    return table
+
+
+def _merge_flagged(table: dict[str, np.ndarray], sensor: str | None) -> list[tuple[str, float, float]]:
+    out: list[tuple[str, float, float]] = []
+    if not table:
+        return out
+    names = table["sensor"]
+    for name in dict.fromkeys(names):
+        if sensor is not None and name != sensor:
+            continue
+        rows = np.flatnonzero(names == name)
+        current: list | None = None
+        for r in rows:
+            if table["flagged"][r]:
+                if current is None:
+                    current = [name, float(table["t0"][r]), float(table["t1"][r])]
+                else:
+                    current[2] = float(table["t1"][r])
+            elif current is not None:
+                out.append(tuple(current))
+                current = None
+        if current is not None:
+            out.append(tuple(current))
+    return out
+
+
+def consistency(
+    result: FusionResult, truth: Trajectory, *, window_s: float = 10.0, probability: float = 0.99
+) -> dict[str, np.ndarray]:
+    """The NEES of the fused position of O against ``truth`` in windows of ``window_s``, as the
+    monitor tests the NIS: per output time ``e^T P^-1 e`` with ``P`` the position covariance of O
+    (the IMU point's, carried through the lever arm), summed over each window and tested against
+    the two-sided ``probability`` chi-square interval. Returns the same table as
+    :attr:`FusionResult.monitor` (``sensor`` is ``"nees"``); ``flagged`` marks the windows outside.
+
+    Raises:
+        InputError: a ``truth`` that is not a Trajectory, or that does not cover the estimate.
+    """
+    if not isinstance(truth, Trajectory):
+        raise InputError(f"truth: expected a solero.Trajectory, got {type(truth).__name__}")
+    traj = result.trajectory
+    keep = (traj.t >= truth.t[0]) & (traj.t <= truth.t[-1])
+    if keep.sum() < 2:
+        raise InputError(
+            f"truth: expected it to cover the estimate's times [{traj.t[0]}, {traj.t[-1]}], it spans [{truth.t[0]}, {truth.t[-1]}]"
+        )
+    t = traj.t[keep]
+    err = traj.positions[keep] - truth.interpolate(t).positions
+    cov = result.pose_cov[keep]
+    att = result.states[keep][:, STATE["att"]]
+    arm = _lever_arm_from_result(result)
+    jac = _rotate_jacobian(att, arm)  # d(R l)/d att: O = p - R l
+    pc = cov[:, :3, :3] - jac @ cov[:, 3:, :3] - cov[:, :3, 3:] @ np.swapaxes(jac, 1, 2)
+    pc = pc + jac @ cov[:, 3:, 3:] @ np.swapaxes(jac, 1, 2)
+    nees = np.einsum("ni,ni->n", err, np.linalg.solve(pc, err[..., None])[..., 0])
+    out = _core.consistency_windows(
+        np.ascontiguousarray(t), np.ascontiguousarray(nees), np.full(len(t), 3.0), float(window_s), float(probability)
+    )
+    table = _monitor_table(out)
+    table["sensor"] = np.full(len(table["t0"]), "nees")
+    table["nees"] = nees
+    return table
+
+
+def _lever_arm_from_result(result: FusionResult) -> np.ndarray:
+    return np.asarray(result.start.get("lever_arm", np.zeros(3)), dtype=float)
+
+
+def _rotate_jacobian(att: np.ndarray, arm: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """``d (R(att) arm) / d att`` ``(N, 3, 3)`` by central differences."""
+    jac = np.zeros((len(att), 3, 3))
+    for k in range(3):
+        d = np.zeros(3)
+        d[k] = eps
+        jac[:, :, k] = (_rotations(att + d) @ arm - _rotations(att - d) @ arm) / (2 * eps)
+    return jac
 
 
 def vme_measurements(estimates: Sequence, camera: object) -> dict[str, np.ndarray]:
@@ -315,45 +485,60 @@ def run(
     t0: float | None = None,
     x0: np.ndarray | None = None,
     P0: np.ndarray | None = None,
+    static_init: bool = True,
+    heading: str | float | None = "auto",
     align_to_imu: bool = False,
     output_every: int = 1,
     skip_frozen_encoders: bool = True,
+    skip_before_t0: bool = True,
+    monitor_window_s: float = 10.0,
+    monitor_probability: float = 0.99,
 ) -> FusionResult:
     """Fuses a log's sensors in one call into Rust.
 
     Args:
         log: a :class:`~solero.SensorLog` with ``imu`` (``gyro``, ``accel``) and ``inclinometer``
-            (``roll``, ``pitch``) streams and what odometry needs (``encoders``, ``joints``).
-        sensors: which to fuse, from :data:`SENSORS`.
-        params: the model (default :func:`params_for` the log, which sets the IMU's lever arm).
+            (``roll``, ``pitch``) streams and what odometry needs (``encoders``, ``joints``), or a
+            ``gnss`` stream for ``"gnss"``.
+        sensors: which to fuse, from :data:`SENSORS` (``"gnss"``: the log's ``gnss`` stream through
+            :func:`solero.io.gnss_fixes`, in local ENU at ``log.meta["enu_origin"]``; ``"position"``:
+            the ``fixes`` given).
+        params: the model (default :func:`params_for` the log, which sets the IMU's mounting).
         odometry: the odometry trajectory (default: 3D-Odometry of ``log``).
         odometry_every: odometry cycles per measurement (see :func:`odometry_measurements`).
         vme: VME motions as a dict of arrays: ``t0`` ``(M,)``, ``t1`` ``(M,)``, ``translation``
             ``(M, 3)`` and ``rotation`` ``(M, 3)`` (rotation vector) of ``body_prev_from_body_curr``,
             ``cov`` ``(M, 6, 6)`` (translation first), and ``images`` ``(K,)``: the times of the images
             without a motion (the first one, and where VME could not estimate).
-        fixes: position fixes ``(t (K,), position (K, 3), cov (K, 3, 3))``.
-        t0, x0, P0: the start (default: the first measurement's time, and :func:`initial_state` at
-            ``log.meta["initial_pose"]``).
+        fixes: position fixes ``(t (K,), position (K, 3), cov (K, 3, 3))`` (world frame, m, m²).
+        t0, x0, P0: the start (default: the first measurement's time, and :func:`initial_state`
+            at ``log.meta["initial_pose"]``, with the static alignment and the heading below).
+        static_init: from a stationary start (the still detector's prefix of the IMU stream, at
+            least 1 s), take the gyro biases (also as the biases' Gauss-Markov means) and, without
+            an initial pose, roll and pitch from the data (:func:`static_alignment`). Off: the
+            parameters' bias means and a level start.
+        heading: the start heading where no initial pose gives it: ``"auto"`` takes it from the
+            first course over ground of the fixes (:func:`heading_from_course`; the rover drives
+            forwards along its body x axis), else leaves it unknown (yaw 0, sigma pi); a number is
+            the yaw (rad, world frame); None: yaw 0 with :func:`initial_state`'s small sigma.
         align_to_imu: apply every other sensor's measurement at the latest IMU time at or before it
             (at most one IMU period late), so that the filter predicts only from IMU sample to IMU
-            sample. Between two samples the accelerations and rates are Gauss-Markov states that no
-            measurement pins; a prediction to an intermediate time would let them wander and leak
-            velocity uncertainty at every such step (with the large acceleration sigma that the
-            impacts of sharp edges need, centimetres per second). Off by default: on the simulated
-            sharp edges it lets the IMU's integration errors weigh more and the goal error grows
-            (measured, see the fusion notes).
+            sample. Off by default (measured on the simulated sharp edges: the goal error grows).
         skip_frozen_encoders: leave out the odometry measurements over encoder samples that
             :func:`solero.odometry.frozen_encoders` flags (needs the log's ``encoders`` and
-            ``commands``; their times are in :attr:`FusionResult.odometry_frozen`): frozen counts
-            while driving say "stopped", which the IMU at constant speed cannot contradict.
+            ``commands``; their times are in :attr:`FusionResult.odometry_frozen`).
         output_every: record the state after every ``output_every``-th distinct time (and the
             last); the diagnostics keep every update. The output is 768 bytes per record, so a
             10-minute 200 Hz log is about 90 MB at 1 and under 5 MB at 20 (10 Hz).
+        skip_before_t0: leave out (and count, :attr:`FusionResult.skipped_before_t0`) measurements
+            before ``t0`` instead of refusing them (a real log's sensors start at different times).
+        monitor_window_s, monitor_probability: the NIS monitor's windows (s) and the two-sided
+            probability of its chi-square intervals (:attr:`FusionResult.monitor`).
 
     Raises:
         InputError: an unknown sensor, a missing stream, bad shapes, non-finite values, or
-            measurements before ``t0``.
+            measurements before ``t0`` with ``skip_before_t0=False``.
+        NumericalError: the filter diverged (its covariance stopped being positive definite).
     """
     if isinstance(output_every, bool) or not isinstance(output_every, (int, np.integer)) or output_every < 1:
         raise InputError(f"output_every: expected an integer >= 1, got {output_every!r}")
@@ -361,6 +546,9 @@ def run(
     for s in sensors:
         if s not in SENSORS:
             raise InputError(f"sensors: expected names from {SENSORS}, got {s!r}")
+    for name, flag in (("static_init", static_init), ("skip_before_t0", skip_before_t0)):
+        if not isinstance(flag, bool):
+            raise InputError(f"{name}: expected True or False, got {flag!r}")
     if log is not None and not isinstance(log, SensorLog):
         raise InputError(f"log: expected a solero.SensorLog, got {type(log).__name__}")
     params = params if params is not None else params_for(log)
@@ -407,7 +595,16 @@ def run(
         except KeyError as exc:
             raise InputError(f"vme: missing key {exc}; expected t0, t1, translation, rotation, cov") from None
     pos_t, pos, pos_cov = np.zeros(0), _empty(3), _empty(9)
-    if "position" in sensors:
+    if "position" in sensors and "gnss" in sensors:
+        raise InputError(
+            "sensors: 'position' (fixes=) and 'gnss' (the log's gnss stream) are both position fixes; choose one"
+        )
+    if "gnss" in sensors:
+        need("gnss")
+        from .io import gnss_fixes
+
+        fixes = gnss_fixes(log)
+    if "position" in sensors or "gnss" in sensors:
         if fixes is None:
             raise InputError("fixes: fusing 'position' needs fixes=(t, position, cov)")
         pos_t = float_array(fixes[0], "fixes[0]", (None,))
@@ -421,14 +618,16 @@ def run(
     if not starts:
         raise InputError(f"sensors: nothing to fuse from {sensors}")
     if t0 is None:
-        t0 = float(min(starts))
-        if odometry is not None:
+        # the IMU drives the prediction: start at its first sample when there is one
+        t0 = float(imu_t[0]) if len(imu_t) else float(min(starts))
+        if odometry is not None and not len(imu_t):
             t0 = min(t0, float(odometry.t[0]))
+    start: dict = {"t0": float(t0), "alignment": None, "heading": "given" if x0 is not None else None}
+    start["lever_arm"] = _lever_arm(params)
     if x0 is None or P0 is None:
-        pose = log.meta.get("initial_pose") if log is not None else None
-        if pose is None and odometry is not None:
-            pose = np.concatenate([odometry.positions[0], odometry.quaternions[0]])
-        x_default, p_default = initial_state(pose, params=params)
+        params, x_default, p_default = _start(
+            log, params, imu_t, imu, pos_t, pos, pos_cov, odometry, static_init, heading, float(t0), start
+        )
         x0 = x_default if x0 is None else x0
         P0 = p_default if P0 is None else P0
     f = RoverFilter(float(t0), np.asarray(x0, dtype=float), np.asarray(P0, dtype=float), params)
@@ -450,6 +649,9 @@ def run(
         c(pos, dtype=float),
         c(pos_cov, dtype=float),
         int(output_every),
+        bool(skip_before_t0),
+        float(monitor_window_s),
+        float(monitor_probability),
     )
     x = out["x"]
     traj = Trajectory(out["t"], imu_point_to_o(x, params), name="fusion (" + "+".join(sensors) + ")")
@@ -461,7 +663,168 @@ def run(
         "accepted": out["diag_accepted"],
         "dim": out["diag_dim"],
     }
-    return FusionResult(traj, x, np.sqrt(out["var"]), out["pose_cov"], diagnostics, int(out["vme_unmatched"]), frozen_t)
+    return FusionResult(
+        traj,
+        x,
+        np.sqrt(out["var"]),
+        out["pose_cov"],
+        diagnostics,
+        int(out["vme_unmatched"]),
+        frozen_t,
+        out["still"],
+        int(out["skipped_before_t0"]),
+        _monitor_table(out),
+        start,
+    )
+
+
+def static_alignment(
+    t: np.ndarray,
+    gyro: np.ndarray,
+    accel: np.ndarray,
+    params: _core.FilterParams | None = None,
+    *,
+    min_s: float = 1.0,
+    max_s: float = 60.0,
+) -> dict | None:
+    """The still start of an IMU stream and what it tells: ``t_start``, ``t_end`` (s) and
+    ``samples`` of the still prefix (the still detector, with the prefix's gyro mean as the bias),
+    ``gyro_bias`` (its gyro mean, rad/s: the turn-on bias), ``gyro_std``, ``accel_std`` (the noise
+    per sample, a measurement of ``gyro_sigma`` and ``accel_sigma``), ``roll``, ``pitch`` (rad, from
+    the mean specific force) and ``gravity`` (its norm, m/s²), all in the body frame (``params``'
+    mounting rotation applied). None if the log does not start still for ``min_s``.
+
+    The detector judges stillness against ``params``' ``gyro_sigma`` and ``accel_sigma``; give the
+    IMU's own (for example the standard deviations over a stretch known to be still).
+    """
+    params = params if params is not None else FilterParams()
+    c = np.ascontiguousarray
+    return _core.static_alignment(
+        c(t, dtype=float), c(gyro, dtype=float), c(accel, dtype=float), params, float(min_s), float(max_s)
+    )
+
+
+def heading_from_course(
+    imu_t: np.ndarray,
+    gyro: np.ndarray,
+    fixes: tuple[np.ndarray, np.ndarray, np.ndarray],
+    alignment: dict | None = None,
+    params: _core.FilterParams | None = None,
+) -> tuple[float, float] | None:
+    """The yaw at ``imu_t[0]`` from the first course over ground of the fixes (ENU, on the IMU's
+    clock): the course of the first chord between consecutive fixes driven at >= 5 cm/s over >= 0.2
+    m, minus the heading the gyros (bias from ``alignment``, or none) turned through by then.
+    Returns ``(yaw, sigma)`` in rad, or None without such a chord."""
+    params = params if params is not None else FilterParams()
+    bias, roll, pitch = np.zeros(3), 0.0, 0.0
+    if alignment is not None:
+        bias, roll, pitch = np.asarray(alignment["gyro_bias"], dtype=float), alignment["roll"], alignment["pitch"]
+    c = np.ascontiguousarray
+    psi = _core.integrated_heading(
+        c(imu_t, dtype=float), c(gyro, dtype=float), c(bias), float(roll), float(pitch), params
+    )
+    ft, fp = c(fixes[0], dtype=float), c(fixes[1], dtype=float)
+    chords = _core.course_chords(ft, fp)
+    sigma = float(np.sqrt(np.median(np.asarray(fixes[2])[:, 0, 0] + np.asarray(fixes[2])[:, 1, 1]) / 2))
+    return _core.heading_from_course(c(imu_t, dtype=float), psi, chords, max(sigma, 1e-3), ft, fp)
+
+
+def clock_offset(
+    imu_t: np.ndarray,
+    gyro: np.ndarray,
+    fix_t: np.ndarray,
+    fix_p: np.ndarray,
+    *,
+    accel: np.ndarray | None = None,
+    search: tuple[float, float] = (-10.0, 10.0),
+    step: float = 0.05,
+    params: _core.FilterParams | None = None,
+) -> tuple[float, float] | None:
+    """The offset ``d`` (s) between two clocks, the fixes' time being the IMU's plus ``d``: where the
+    gyro-integrated heading best follows the course over ground of the fixes (ENU positions)
+    between consecutive fixes, searched over ``search`` by ``step`` and refined. Returns ``(d,
+    rms)``, the RMS (rad) of course minus heading at ``d``, or None with fewer than 3 chords.
+    Subtract ``d`` from the fixes' times to put them on the IMU's clock. With ``accel``, the gyro
+    bias of a still start (:func:`static_alignment`) is removed first."""
+    params = params if params is not None else FilterParams()
+    c = np.ascontiguousarray
+    t = c(imu_t, dtype=float)
+    al = static_alignment(t, gyro, accel, params) if accel is not None else None
+    bias = np.asarray(al["gyro_bias"]) if al else np.zeros(3)
+    psi = _core.integrated_heading(t, c(gyro, dtype=float), c(bias), 0.0, 0.0, params)
+    chords = _core.course_chords(c(fix_t, dtype=float), c(fix_p, dtype=float))
+    return _core.clock_offset(t, psi, chords, float(search[0]), float(search[1]), float(step))
+
+
+def _start(
+    log: SensorLog | None,
+    params: _core.FilterParams,
+    imu_t: np.ndarray,
+    imu: np.ndarray,
+    pos_t: np.ndarray,
+    pos: np.ndarray,
+    pos_cov: np.ndarray,
+    odometry: Trajectory | None,
+    static_init: bool,
+    heading: str | float | None,
+    t0: float,
+    start: dict,
+) -> tuple[_core.FilterParams, np.ndarray, np.ndarray]:
+    """The default start of :func:`run`: the initial pose (meta, odometry, or the first fix), the
+    static alignment, the heading; returns the parameters (with the aligned bias means), x0 and P0."""
+    if isinstance(heading, str) and heading != "auto":
+        raise InputError(f"heading: expected 'auto', a yaw in rad or None, got {heading!r}")
+    if heading is not None and not isinstance(heading, str) and not np.isfinite(heading):
+        raise InputError(f"heading: expected a finite yaw in rad, got {heading!r}")
+    pose = log.meta.get("initial_pose") if log is not None else None
+    if pose is None and odometry is not None:
+        pose = np.concatenate([odometry.positions[0], odometry.quaternions[0]])
+    known_pose = pose is not None
+    kw: dict = {}
+    use = imu_t >= t0
+    al = None
+    if static_init and use.sum() > 1:
+        al = static_alignment(imu_t[use], imu[use, :3], imu[use, 3:], params)
+    if al is not None:
+        b = al["gyro_bias"]
+        params = _with(params, gyro_bias_mean_x=b[0], gyro_bias_mean_y=b[1], gyro_bias_mean_z=b[2])
+        p = params.to_dict()
+        kw["gyro_bias"] = b
+        # the mean over the prefix: its own noise, and a floor for the bias's drift since
+        kw["gyro_bias_sigma"] = float(np.sqrt(p["gyro_sigma"] ** 2 / al["samples"] * 4 + 1e-10))
+        start["alignment"] = al
+    yaw, yaw_sigma, how = 0.0, None, "pose" if known_pose else None
+    if not known_pose:
+        position = np.zeros(3)
+        if len(pos_t):
+            k = int(np.argmin(np.abs(pos_t - t0)))
+            position = pos[k]
+            kw["position_sigma"] = float(np.sqrt(np.max(np.diag(pos_cov[k].reshape(3, 3))))) + 0.05
+        roll = al["roll"] if al else 0.0
+        pitch = al["pitch"] if al else 0.0
+        if heading == "auto":
+            found = None
+            if len(pos_t) and len(imu_t):
+                found = heading_from_course(
+                    imu_t[use], imu[use, :3], (pos_t, pos, pos_cov.reshape(-1, 3, 3)), al, params
+                )
+            if found is not None:
+                yaw, yaw_sigma, how = float(found[0]), float(found[1]), "course"
+            else:
+                yaw, yaw_sigma, how = 0.0, float(np.pi), "unknown"
+        elif heading is not None:
+            yaw, how = float(heading), "given"
+        else:
+            how = "default"
+        q = _core.quat_from_euler_zyx(np.array([[roll, pitch, yaw]]))[0]
+        pose = np.concatenate([position, q])
+        if al:
+            kw["attitude_sigma"] = 0.01
+    if yaw_sigma is not None:
+        kw["yaw_sigma"] = yaw_sigma
+    x0, P0 = initial_state(pose, params=params, **kw)
+    start.update(heading=how, yaw=float(x0[STATE["att"]][2]), yaw_sigma=float(np.sqrt(P0[8, 8])))
+    return params, x0, P0
 
 
 def _without_frozen(
@@ -497,6 +860,8 @@ def model_monte_carlo(params: _core.FilterParams, runs: int = 20, duration: floa
 
     if not (isinstance(runs, int) and runs >= 1):
         raise InputError(f"runs: expected an integer >= 1, got {runs!r}")
+    # the model's own data: no still phases or wheels, so no motion constraints or vibration
+    params = _with(params, zero_velocity=False, nonholonomic=False, accel_noise_from_window=False)
     series, times = [], []
     for k in range(runs):
         x0, P0, rows = simulate_model(params, seed + k, duration)

@@ -250,6 +250,27 @@ class SensorLog:
 
     __hash__ = None  # type: ignore[assignment]
 
+    def shift_clock(self, stream: str, seconds: float) -> SensorLog:
+        """A copy with ``stream``'s timestamps moved by ``seconds`` (the offset between its clock and
+        the others': a GNSS receiver's time ``= IMU time + d`` is put on the IMU's clock by
+        ``shift_clock("gnss", -d)``); ``meta["clock_shifts"]`` records every shift applied.
+
+        Raises:
+            InputError: no such stream, or a shift that is not a finite number.
+        """
+        if stream not in self._streams:
+            raise InputError(f"stream: expected one of {sorted(self._streams)}, got {stream!r}")
+        if isinstance(seconds, bool) or not isinstance(seconds, (int, float, np.floating)) or not np.isfinite(seconds):
+            raise InputError(f"seconds: expected a finite number, got {seconds!r}")
+        s = self._streams[stream]
+        streams: dict[str, Stream | Mapping[str, object]] = dict(self._streams)
+        streams[stream] = {"t": s.t + float(seconds), **s._fields}
+        meta = dict(self.meta)
+        shifts = dict(meta.get("clock_shifts", {}))
+        shifts[stream] = float(shifts.get(stream, 0.0)) + float(seconds)
+        meta["clock_shifts"] = shifts
+        return SensorLog(streams, meta)
+
     def __repr__(self) -> str:
         lines = [f"<SensorLog: {len(self._streams)} streams over {self.duration:.2f} s"]
         lines += [f"  {s!r}" for s in self._streams.values()]

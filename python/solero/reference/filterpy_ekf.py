@@ -1,9 +1,12 @@
 """The rover filter's model (see :mod:`solero.fusion`) as a covariance-form EKF on filterpy.
 
 Written independently of the Rust core, in numpy, from the model's equations: the same 30-value
-state, Gauss-Markov processes, sensors, gates and camera clone. It is the reference the Extended
-Information Filter must reproduce (to 1e-6 relative, state and covariance, at every step), and the
-baseline of the speed benchmark.
+state, Gauss-Markov processes, both ways the IMU enters (as the prediction's input, strapdown, or as
+the paper's measurements of Gauss-Markov rates and accelerations), the IMU's mounting, sensors,
+gates and camera clone. It is the reference the Extended Information Filter must reproduce (to 1e-6
+relative, state and covariance, at every step), and the baseline of the speed benchmark. The still
+detector, its motion constraints and the window-based accelerometer noise are not modelled here:
+compare with them off (``zero_velocity=False, nonholonomic=False, accel_noise_from_window=False``).
 """
 
 from __future__ import annotations
@@ -113,6 +116,11 @@ class ReferenceEKF:
     def __init__(self, t0: float, x0: np.ndarray, P0: np.ndarray, params: _core.FilterParams | None = None) -> None:
         self.p = (params or _core.FilterParams()).to_dict()
         self.lever = np.array([self.p["lever_arm_x"], self.p["lever_arm_y"], self.p["lever_arm_z"]])
+        self.antenna = np.array([self.p["antenna_x"], self.p["antenna_y"], self.p["antenna_z"]])
+        from scipy.spatial.transform import Rotation
+
+        q = [self.p["imu_qx"], self.p["imu_qy"], self.p["imu_qz"], self.p["imu_qw"]]
+        self.body_from_imu = Rotation.from_quat(q).as_matrix()
         self.means = {b: np.array([self.p[f"{b}_mean_{c}"] for c in "xyz"]) for b in ("gyro_bias", "accel_bias")}
         self.ekf = _EKF(dim_x=N, dim_z=3)
         self.ekf.x = np.array(x0, dtype=float).reshape(N, 1)
@@ -133,13 +141,31 @@ class ReferenceEKF:
         phi = np.exp(-dt / self.p[f"{name}_tau_s"])
         return phi, self.p[f"{name}_sigma"] ** 2 * (1 - phi**2)
 
-    def predict_to(self, t: float) -> None:
-        if t < self.t - 1e-9:
-            raise InputError(f"t: {t} is before the filter's time {self.t}")
-        if t - self.t <= 1e-9:  # one instant (the Rust core's SAME_INSTANT_S)
-            return
-        dt = t - self.t
-        x = self.x
+    def _refresh(self, x: np.ndarray, gyro: np.ndarray, accel: np.ndarray) -> tuple:
+        """The input-driven states from one IMU sample (body frame): x, F and Q of the refresh."""
+        p = self.p
+        xr, F, Q = x.copy(), np.eye(N), np.zeros((N, N))
+        if p["gyro_input"]:
+            d = 1.0 / max(1.0 + x[SGZ], 0.5)
+            wm = gyro - x[BG : BG + 3]
+            scale = np.array([1.0, 1.0, d])
+            xr[W : W + 3] = wm * scale
+            F[W : W + 3, :] = 0.0
+            F[W : W + 3, BG : BG + 3] = -np.diag(scale)
+            F[W + 2, SGZ] = -wm[2] * d * d
+            Q[W : W + 3, W : W + 3] = np.diag(p["gyro_sigma"] ** 2 * scale**2)
+        if p["accel_input"]:
+            att = x[ATT : ATT + 3]
+            fm = accel - x[BA : BA + 3]
+            ra, jatt = rotate(att, fm)
+            xr[A : A + 3] = ra - np.array([0, 0, p["gravity"]])
+            F[A : A + 3, :] = 0.0
+            F[A : A + 3, ATT : ATT + 3] = jatt
+            F[A : A + 3, BA : BA + 3] = -rotation(att)
+            Q[A : A + 3, A : A + 3] = np.eye(3) * p["accel_sigma"] ** 2
+        return xr, F, Q
+
+    def _integrate(self, x: np.ndarray, dt: float, clone: bool) -> tuple:
         p = self.p
         att, w = x[ATT : ATT + 3], x[W : W + 3]
         e = euler_rates(att)
@@ -159,34 +185,54 @@ class ReferenceEKF:
         xn[ATT + 2] = _wrap(xn[ATT + 2])
         F[ATT : ATT + 3, ATT : ATT + 3] = np.eye(3) + euler_rates_jacobian(att, w) * dt
         F[ATT : ATT + 3, W : W + 3] = e * dt
-        for start, n, name in (
-            (W, 3, "rate"),
-            (A, 3, "acceleration"),
-            (BG, 3, "gyro_bias"),
-            (BA, 3, "accel_bias"),
-            (SGZ, 1, "gyro_scale"),
-            (SOX, 2, "odometry_scale"),
-        ):
+        blocks = [(BG, 3, "gyro_bias"), (BA, 3, "accel_bias"), (SGZ, 1, "gyro_scale"), (SOX, 2, "odometry_scale")]
+        if not p["gyro_input"]:
+            blocks.append((W, 3, "rate"))
+        if not p["accel_input"]:
+            blocks.append((A, 3, "acceleration"))
+        for start, n, name in blocks:
             phi, q = self._gm(name, dt)
             mean = self.means.get(name, np.zeros(3))
             for i in range(start, start + n):
                 xn[i] = mean[i - start] + phi * (x[i] - mean[i - start])
                 F[i, i] = phi
                 Q[i, i] = q
-        if self.clone_pending:
+        if clone:
             xn[CP : CP + 3] = x[P_ : P_ + 3]
             xn[CATT : CATT + 3] = x[ATT : ATT + 3]
             F[CP : CP + 6, :] = 0.0
             F[CP : CP + 3, P_ : P_ + 3] = np.eye(3)
             F[CATT : CATT + 3, ATT : ATT + 3] = np.eye(3)
             Q[CP : CP + 6, CP : CP + 6] = np.eye(6) * 1e-12  # the core's CLONE_JITTER, squared
+        return xn, F, Q
+
+    def predict_to(self, t: float, imu: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Predicts to ``t``; an IMU sample ``(gyro, accel)`` (body frame) drives the step where the
+        parameters make it the input (then also at the current time)."""
+        if t < self.t - 1e-9:
+            raise InputError(f"t: {t} is before the filter's time {self.t}")
+        driven = imu is not None and (self.p["gyro_input"] or self.p["accel_input"])
+        same = t - self.t <= 1e-9  # one instant (the Rust core's SAME_INSTANT_S)
+        if same and not driven:
+            return
+        dt = 0.0 if same else t - self.t
+        clone = self.clone_pending and not same
+        x = self.x
+        if driven:
+            xr, Fr, Qr = self._refresh(x, *imu)
+            xn, Fi, Qi = self._integrate(xr, dt, clone)
+            F, Q = Fi @ Fr, Fi @ Qr @ Fi.T + Qi
+        else:
+            xn, F, Q = self._integrate(x, dt, clone)
+        if clone:
             self.clone_t = self.t
             self.clone_pending = False
         self.ekf.F = F
         self.ekf.Q = Q
         self.ekf.x_pred = xn.reshape(N, 1)
         self.ekf.predict()
-        self.t = t
+        if not same:
+            self.t = t
 
     def _update(self, t, z, h, H, R, gate, residual=np.subtract) -> dict:
         self.predict_to(t)
@@ -205,26 +251,34 @@ class ReferenceEKF:
         )
         return {"innovation": nu, "nis": nis, "accepted": True}
 
-    def update_imu(self, t: float, gyro, accel) -> tuple[dict, dict]:
-        self.predict_to(t)
-        x, p = self.x, self.p
-        w = x[W : W + 3]
-        h = w + x[BG : BG + 3] + np.array([0, 0, x[SGZ] * w[2]])
-        H = np.zeros((3, N))
-        H[:, W : W + 3] = np.eye(3)
-        H[:, BG : BG + 3] = np.eye(3)
-        H[2, W + 2] += x[SGZ]
-        H[2, SGZ] = w[2]
-        rg = self._update(t, gyro, h, H, np.eye(3) * p["gyro_sigma"] ** 2, p["gate_gyro"])
-        x = self.x
-        att = x[ATT : ATT + 3]
-        f, jatt = rotate_back(att, x[A : A + 3] + np.array([0, 0, p["gravity"]]))
-        H = np.zeros((3, N))
-        H[:, ATT : ATT + 3] = jatt
-        H[:, A : A + 3] = rotation(att).T
-        H[:, BA : BA + 3] = np.eye(3)
-        ra = self._update(t, accel, f + x[BA : BA + 3], H, np.eye(3) * p["accel_sigma"] ** 2, p["gate_accel"])
-        return rg, ra
+    def update_imu(self, t: float, gyro, accel) -> dict:
+        """An IMU sample in the IMU's frame, as :meth:`solero.fusion.RoverFilter.update_imu` (without
+        the detector: ``still`` is False and no constraint is applied)."""
+        gyro = self.body_from_imu @ np.asarray(gyro, dtype=float)
+        accel = self.body_from_imu @ np.asarray(accel, dtype=float)
+        self.predict_to(t, (gyro, accel))
+        p = self.p
+        rg = ra = None
+        if not p["gyro_input"]:
+            x = self.x
+            w = x[W : W + 3]
+            h = w + x[BG : BG + 3] + np.array([0, 0, x[SGZ] * w[2]])
+            H = np.zeros((3, N))
+            H[:, W : W + 3] = np.eye(3)
+            H[:, BG : BG + 3] = np.eye(3)
+            H[2, W + 2] += x[SGZ]
+            H[2, SGZ] = w[2]
+            rg = self._update(t, gyro, h, H, np.eye(3) * p["gyro_sigma"] ** 2, p["gate_gyro"])
+        if not p["accel_input"]:
+            x = self.x
+            att = x[ATT : ATT + 3]
+            f, jatt = rotate_back(att, x[A : A + 3] + np.array([0, 0, p["gravity"]]))
+            H = np.zeros((3, N))
+            H[:, ATT : ATT + 3] = jatt
+            H[:, A : A + 3] = rotation(att).T
+            H[:, BA : BA + 3] = np.eye(3)
+            ra = self._update(t, accel, f + x[BA : BA + 3], H, np.eye(3) * p["accel_sigma"] ** 2, p["gate_accel"])
+        return {"gyro": rg, "accel": ra, "still": False, "constraints": {}}
 
     def update_inclinometer(self, t: float, roll: float, pitch: float) -> dict:
         self.predict_to(t)
@@ -297,39 +351,46 @@ class ReferenceEKF:
     def update_position(self, t: float, position, cov) -> dict:
         self.predict_to(t)
         x = self.x
-        rl, jrl = rotate(x[ATT : ATT + 3], self.lever)
+        ro, jro = rotate(x[ATT : ATT + 3], self.antenna - self.lever)
         H = np.zeros((3, N))
         H[:, P_ : P_ + 3] = np.eye(3)
-        H[:, ATT : ATT + 3] = -jrl
-        return self._update(t, position, x[P_ : P_ + 3] - rl, H, np.asarray(cov), self.p["gate_position"])
+        H[:, ATT : ATT + 3] = jro
+        return self._update(t, position, x[P_ : P_ + 3] + ro, H, np.asarray(cov), self.p["gate_position"])
 
 
 def simulate_model(params: _core.FilterParams, seed: int, duration: float = 30.0) -> tuple:
-    """Truth and measurements drawn from the filter's own model (Gauss-Markov processes and white
-    sensor noise; IMU at 100 Hz, inclinometer 50 Hz, odometry 10 Hz), for a consistency check of
-    an implementation. Returns ``x0, P0, rows`` (one dict per IMU time: ``t``, true ``x``, ``imu``,
-    and ``incl``/``odo`` where present)."""
-    from ..fusion import initial_state
+    """Truth and measurements drawn from the filter's own model (IMU at 100 Hz, inclinometer 50 Hz,
+    odometry 10 Hz, white sensor noise), for a consistency check of an implementation. The truth's
+    rates and accelerations are the paper's Gauss-Markov processes; an IMU half that the parameters
+    make the prediction's input measures the rate (or acceleration) that drove the step ending at
+    its sample, a measured half the state after it. Returns ``x0, P0, rows`` (one dict per IMU time:
+    ``t``, true ``x``, ``imu``, and ``incl``/``odo`` where present)."""
+    from ..fusion import _with, initial_state
 
     rng = np.random.default_rng(seed)
     p = params.to_dict()
     x0, P0 = initial_state(params=params)
-    ref = ReferenceEKF(0.0, x0, P0, params)  # its model functions, not its filter
+    truth_model = ReferenceEKF(0.0, x0, P0, _with(params, gyro_input=False, accel_input=False))
     x = x0 + rng.normal(0, 1, 30) * np.sqrt(np.diag(P0))
     x[24:30] = x[[0, 1, 2, 6, 7, 8]]
     out = []
     dt = 0.01
     for k in range(1, int(duration / dt) + 1):
-        ref.ekf.x = x.reshape(30, 1)
-        ref.t = (k - 1) * dt
-        ref.predict_to(k * dt)  # sets F, Q and the mean prediction
-        q = np.diag(ref.ekf.Q)
-        x = ref.x + rng.normal(0, 1, 30) * np.sqrt(q)
-        att, w = x[6:9], x[9:12]
-        gyro = w + x[15:18] + np.array([0, 0, x[21] * w[2]]) + rng.normal(0, p["gyro_sigma"], 3)
-        accel = rotate_back(att, x[12:15] + np.array([0, 0, p["gravity"]]))[0] + x[18:21]
+        before = x.copy()
+        truth_model.ekf.x = x.reshape(30, 1)
+        truth_model.t = (k - 1) * dt
+        truth_model.predict_to(k * dt)  # sets F, Q and the mean prediction
+        q = np.diag(truth_model.ekf.Q)
+        x = truth_model.x + rng.normal(0, 1, 30) * np.sqrt(q)
+        gx = before if p["gyro_input"] else x
+        ax = before if p["accel_input"] else x
+        w = gx[9:12]
+        gyro = w + gx[15:18] + np.array([0, 0, gx[21] * w[2]]) + rng.normal(0, p["gyro_sigma"], 3)
+        accel = rotate_back(ax[6:9], ax[12:15] + np.array([0, 0, p["gravity"]]))[0] + ax[18:21]
         accel = accel + rng.normal(0, p["accel_sigma"], 3)
-        row = {"t": k * dt, "x": x.copy(), "imu": (gyro, accel)}
+        imu_from_body = truth_model.body_from_imu.T
+        row = {"t": k * dt, "x": x.copy(), "imu": (imu_from_body @ gyro, imu_from_body @ accel)}
+        att, w = x[6:9], x[9:12]
         if k % 2 == 0:
             row["incl"] = att[:2] + rng.normal(0, p["inclinometer_sigma"], 2)
         if k % 10 == 0:

@@ -223,6 +223,7 @@ fn fields() -> Vec<Field> {
     out.extend(flag_fields![
         "gyro_input" => model.gyro_input;
         "accel_input" => model.accel_input;
+        "accel_noise_from_window" => model.accel_noise_from_window;
         "zero_velocity" => constraints.zero_velocity;
         "nonholonomic" => constraints.nonholonomic;
     ]);
@@ -275,8 +276,13 @@ fn fields() -> Vec<Field> {
         "still_window_s" => constraints.still_window_s;
         "still_gyro_ratio" => constraints.still_gyro_ratio;
         "still_accel_ratio" => constraints.still_accel_ratio;
+        "still_shift_ratio" => constraints.still_shift_ratio;
         "still_odometry_speed" => constraints.still_odometry_speed;
         "still_odometry_rate" => constraints.still_odometry_rate;
+        "manoeuvre_s" => constraints.manoeuvre_s;
+        "manoeuvre_acceleration_sigma" => constraints.manoeuvre_acceleration_sigma;
+        "manoeuvre_window_s" => constraints.manoeuvre_window_s;
+        "manoeuvre_probability" => constraints.manoeuvre_probability;
     ]);
     out.extend(gate_fields![
         "gate_gyro" => gyro;

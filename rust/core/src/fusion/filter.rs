@@ -18,6 +18,10 @@ use nalgebra::{DMatrix, DVector, Vector3};
 /// Times closer than this (s) are one instant.
 pub const SAME_INSTANT_S: f64 = 1e-9;
 
+/// The longest prediction accepted (s, 11.6 days): beyond it the covariance of a 30-state
+/// filter loses every digit (a timestamp in the wrong unit, nanoseconds read as seconds).
+pub const MAX_PREDICTION_S: f64 = 1e6;
+
 /// The sensors the filter knows (the generic update aside).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Sensor {
@@ -129,6 +133,12 @@ pub struct RoverFilter {
     detector: StillDetector,
     last_zero_velocity: f64,
     last_nonholonomic: f64,
+    /// The accelerometers' recent NIS `(t, nis)` and the end of the current manoeuvre phase.
+    accel_nis: std::collections::VecDeque<(f64, f64)>,
+    manoeuvre_until: f64,
+    /// The manoeuvre test's threshold for the last window's degrees of freedom, and for one sample.
+    manoeuvre_threshold: (usize, f64),
+    manoeuvre_onset: f64,
 }
 
 fn check_finite(what: &str, v: &[f64]) -> Result<(), FusionError> {
@@ -167,6 +177,7 @@ impl RoverFilter {
         constraints
             .validate()
             .map_err(|what| FusionError::Parameter { what })?;
+        let constraints_probability = constraints.manoeuvre_probability;
         check_finite("t0", &[t0])?;
         if x0.len() != idx::N {
             return Err(FusionError::Dimension {
@@ -186,6 +197,10 @@ impl RoverFilter {
             detector: StillDetector::default(),
             last_zero_velocity: f64::NEG_INFINITY,
             last_nonholonomic: f64::NEG_INFINITY,
+            accel_nis: std::collections::VecDeque::new(),
+            manoeuvre_until: f64::NEG_INFINITY,
+            manoeuvre_threshold: (0, f64::INFINITY),
+            manoeuvre_onset: super::monitor::chi2_quantile(constraints_probability, 3),
         })
     }
 
@@ -235,8 +250,21 @@ impl RoverFilter {
             return Ok(());
         }
         let dt = if same { 0.0 } else { t - self.t };
+        if dt > MAX_PREDICTION_S {
+            return Err(FusionError::Gap {
+                t,
+                current: self.t,
+                max: MAX_PREDICTION_S,
+            });
+        }
         let clone = self.clone_pending && !same;
-        let (xn, f, q) = propagate::predict(&self.params, self.filter.x(), dt, clone, driven);
+        let (xn, f, q) = if self.manoeuvring(t) {
+            let mut p = self.params.clone();
+            p.accel.sigma = p.accel.sigma.max(self.constraints.manoeuvre_acceleration_sigma);
+            propagate::predict(&p, self.filter.x(), dt, clone, driven)
+        } else {
+            propagate::predict(&self.params, self.filter.x(), dt, clone, driven)
+        };
         self.filter.predict(xn, &f, &q)?;
         if clone {
             self.clone_time = Some(self.t);
@@ -246,6 +274,54 @@ impl RoverFilter {
             self.t = t;
         }
         Ok(())
+    }
+
+    /// Whether the rover manoeuvres at `t`: starting from rest, or after the accelerometers'
+    /// innovations said so (see [`Constraints::manoeuvre_s`]).
+    pub fn manoeuvring(&self, t: f64) -> bool {
+        t < self.manoeuvre_until || self.detector.starting(&self.constraints, t)
+    }
+
+    /// Records an accelerometer update and opens a manoeuvre phase when the window's NIS fails its
+    /// chi-square test.
+    fn accel_innovation(&mut self, t: f64, nis: f64) {
+        let c = &self.constraints;
+        self.accel_nis.push_back((t, nis));
+        while self
+            .accel_nis
+            .front()
+            .is_some_and(|(t0, _)| *t0 <= t - c.manoeuvre_window_s)
+        {
+            self.accel_nis.pop_front();
+        }
+        let window = c.manoeuvre_s;
+        let dof = 3 * self.accel_nis.len();
+        let sum: f64 = self.accel_nis.iter().map(|s| s.1).sum();
+        if sum > self.manoeuvre_threshold_for(dof) {
+            self.manoeuvre_until = t + window;
+        }
+    }
+
+    /// The manoeuvre test's chi-square point for `dof` degrees of freedom (cached for the last).
+    fn manoeuvre_threshold_for(&mut self, dof: usize) -> f64 {
+        if self.manoeuvre_threshold.0 != dof {
+            let q = super::monitor::chi2_quantile(self.constraints.manoeuvre_probability, dof);
+            self.manoeuvre_threshold = (dof, q);
+        }
+        self.manoeuvre_threshold.1
+    }
+
+    /// Adds `manoeuvre_acceleration_sigma²` to the acceleration's variance (a prediction of zero
+    /// length with that process noise): the state's mean is unchanged.
+    fn inflate_acceleration(&mut self) -> Result<(), FusionError> {
+        let n = idx::N;
+        let s2 = self.constraints.manoeuvre_acceleration_sigma.powi(2);
+        let mut q = DMatrix::zeros(n, n);
+        for i in 0..3 {
+            q[(idx::A + i, idx::A + i)] = s2;
+        }
+        let x = self.filter.x().clone();
+        self.filter.predict(x, &DMatrix::identity(n, n), &q)
     }
 
     fn apply(
@@ -281,16 +357,6 @@ impl RoverFilter {
         };
         self.step(t, Some(&u))?;
         let params = self.params.clone();
-        let g = if params.gyro_input {
-            None
-        } else {
-            Some(self.apply(t, &sensors::Gyro(&params), u.gyro.as_slice(), self.gates.gyro)?)
-        };
-        let a = if params.accel_input {
-            None
-        } else {
-            Some(self.apply(t, &sensors::Accel(&params), u.accel.as_slice(), self.gates.accel)?)
-        };
         let x = self.filter.x();
         let bias = Vector3::new(x[idx::BG], x[idx::BG + 1], x[idx::BG + 2]);
         let c = self.constraints.clone();
@@ -303,6 +369,32 @@ impl RoverFilter {
             u.accel,
             bias,
         );
+        let g = if params.gyro_input {
+            None
+        } else {
+            Some(self.apply(t, &sensors::Gyro(&params), u.gyro.as_slice(), self.gates.gyro)?)
+        };
+        let a = if params.accel_input {
+            None
+        } else {
+            let mut m = sensors::Accel::new(&params);
+            if params.accel_noise_from_window {
+                m.variance = m.variance.sup(&self.detector.accel_variance());
+            }
+            let z = DVector::from_row_slice(u.accel.as_slice());
+            let onset = self.manoeuvre_onset;
+            let gate = self.gates.accel.map_or(onset, |g| g.min(onset));
+            let mut r = self.filter.update(&m, &z, Some(gate))?;
+            if !r.accepted && r.nis > onset {
+                // a manoeuvre starts at this very sample: open the acceleration's uncertainty
+                // first, so that the jolt goes into the acceleration, not into the biases
+                self.inflate_acceleration()?;
+                self.manoeuvre_until = t + self.constraints.manoeuvre_s;
+                r = self.filter.update(&m, &z, self.gates.accel)?;
+            }
+            self.accel_innovation(t, r.nis);
+            Some(r)
+        };
         let mut applied = Vec::new();
         let due = |last: f64| t - last >= c.constraint_period_s - SAME_INSTANT_S;
         if still && c.zero_velocity {

@@ -60,6 +60,9 @@ pub enum FusionError {
     /// definite or finite (a diverging filter, or parameters that make it ill-conditioned).
     #[error("{what}: the filter's covariance is no longer finite and positive definite (the filter diverged; check the noise parameters and the measurements' units)")]
     Numerical { what: String },
+    /// A time so far after the filter's that no prediction spans it.
+    #[error("t: {t} is {} s after the filter's time {current}; expected a gap below {max} s (timestamps in seconds?)", t - current)]
+    Gap { t: f64, current: f64, max: f64 },
     /// A VME motion whose first image is not the clone's.
     #[error("t0: the VME motion starts at {t0} but the filter's clone is of the image at {clone}; mark_image(t0) first")]
     NoClone { t0: f64, clone: f64 },

@@ -69,6 +69,11 @@ pub struct ModelParams {
     pub gyro_sigma: f64,
     /// Accelerometer white noise, m/s² (per sample).
     pub accel_sigma: f64,
+    /// Accelerometer noise from the still detector's window: the variance of the last
+    /// `still_window_s` of readings per axis where it exceeds `accel_sigma²`. A rover's drive
+    /// shakes its IMU harder than at rest, where `accel_sigma` is measured (Katwijk: 0.19 m/s² at
+    /// rest, 0.3-0.5 m/s² driving).
+    pub accel_noise_from_window: bool,
     /// Inclinometer noise, rad.
     pub inclinometer_sigma: f64,
     /// Odometry velocity noise floor, m/s.
@@ -131,6 +136,7 @@ impl Default for ModelParams {
             gravity: 9.81,
             gyro_sigma: 5e-3,
             accel_sigma: 2e-2,
+            accel_noise_from_window: true,
             inclinometer_sigma: 2e-3,
             odometry_sigma: 5e-2,
             odometry_accel_gain: 0.1,

@@ -46,8 +46,23 @@ impl MeasurementModel for Gyro<'_> {
     }
 }
 
-/// Accelerometers: `R^T (a + g e_z) + ba` (specific force in the body frame).
-pub struct Accel<'a>(pub &'a ModelParams);
+/// Accelerometers: `R^T (a + g e_z) + ba` (specific force in the body frame), with noise variance
+/// `variance` per axis (m²/s⁴).
+pub struct Accel<'a> {
+    pub params: &'a ModelParams,
+    pub variance: Vector3<f64>,
+}
+
+impl<'a> Accel<'a> {
+    /// The accelerometers with the parameters' white noise, `accel_sigma²` on every axis.
+    pub fn new(params: &'a ModelParams) -> Self {
+        let v = params.accel_sigma * params.accel_sigma;
+        Accel {
+            params,
+            variance: Vector3::new(v, v, v),
+        }
+    }
+}
 
 impl MeasurementModel for Accel<'_> {
     fn dim(&self) -> usize {
@@ -57,7 +72,7 @@ impl MeasurementModel for Accel<'_> {
         use idx::*;
         let (f, _) = rotate_back(
             &v3(x, ATT),
-            &(v3(x, A) + Vector3::new(0.0, 0.0, self.0.gravity)),
+            &(v3(x, A) + Vector3::new(0.0, 0.0, self.params.gravity)),
         );
         let acc = f + v3(x, BA);
         DVector::from_row_slice(&[acc.x, acc.y, acc.z])
@@ -69,14 +84,16 @@ impl MeasurementModel for Accel<'_> {
             j[(i, BA + i)] = 1.0;
         }
         let att = v3(x, ATT);
-        let (_, ja) = rotate_back(&att, &(v3(x, A) + Vector3::new(0.0, 0.0, self.0.gravity)));
+        let (_, ja) = rotate_back(
+            &att,
+            &(v3(x, A) + Vector3::new(0.0, 0.0, self.params.gravity)),
+        );
         put3(&mut j, 0, ATT, &ja);
         put3(&mut j, 0, A, &rotation(&att).transpose());
         j
     }
     fn noise(&self, _: &DVector<f64>) -> DMatrix<f64> {
-        let a = self.0.accel_sigma.powi(2);
-        diag(&[a, a, a])
+        diag(self.variance.as_slice())
     }
 }
 
@@ -356,7 +373,7 @@ mod tests {
             let x = random_state(&mut seed);
             let models: Vec<Box<dyn MeasurementModel>> = vec![
                 Box::new(Gyro(&params)),
-                Box::new(Accel(&params)),
+                Box::new(Accel::new(&params)),
                 Box::new(Inclinometer(&params)),
                 Box::new(Odometry(&params)),
                 Box::new(Vme {
@@ -392,12 +409,12 @@ mod tests {
         let params = ModelParams::default();
         let mut x = DVector::zeros(idx::N);
         x[idx::ATT + 2] = 1.0; // heading does not matter
-        let z = Accel(&params).h(&x);
+        let z = Accel::new(&params).h(&x);
         assert!((z[2] - 9.81).abs() < 1e-12 && z[0].abs() < 1e-12);
         assert!(Gyro(&params).h(&x).norm() == 0.0);
         // pitched nose down by 0.1 rad: gravity appears along +x (forward) in the body frame
         x[idx::ATT + 1] = 0.1;
-        let z = Accel(&params).h(&x);
+        let z = Accel::new(&params).h(&x);
         assert!((z[0] + 9.81 * 0.1f64.sin()).abs() < 1e-12, "{}", z[0]);
     }
 

@@ -11,7 +11,10 @@
 //!
 //! both near 1 at rest (their expectation when the IMU noise is what `gyro_sigma` and
 //! `accel_sigma` say), and the rover is still while `T_g < still_gyro_ratio` and
-//! `T_a < still_accel_ratio`. An odometry measurement faster than `still_odometry_speed` (m/s) or
+//! `T_a < still_accel_ratio`. A still phase also ends when the window's mean specific force leaves
+//! the phase's own mean, `|mean - mean_phase|² / (3 accel_sigma² (1/n + 1/N)) >= still_shift_ratio`:
+//! a rover starting to drive accelerates before its vibration shows (Katwijk: 0.7 s earlier, in
+//! which a zero-velocity update would have held it at rest through 0.08 m/s). An odometry measurement faster than `still_odometry_speed` (m/s) or
 //! `still_odometry_rate` (rad/s) vetoes it for one window: a simulated rover drives without
 //! vibration, and on flat ground its IMU alone cannot tell driving straight from standing still.
 
@@ -45,9 +48,23 @@ pub struct Constraints {
     /// Thresholds of the detector's two statistics (dimensionless, 1 at rest).
     pub still_gyro_ratio: f64,
     pub still_accel_ratio: f64,
+    /// Threshold of the mean-shift statistic that ends a still phase (dimensionless, 1 at rest;
+    /// 5.4 is chi-square's 99.9 % point with 3 degrees of freedom, over 3).
+    pub still_shift_ratio: f64,
     /// Odometry faster than these says the rover moves (m/s, rad/s).
     pub still_odometry_speed: f64,
     pub still_odometry_rate: f64,
+    /// Manoeuvres: for `manoeuvre_s` after a still phase ends, or after the accelerometers'
+    /// summed NIS over the last `manoeuvre_window_s` passes its chi-square `manoeuvre_probability`
+    /// point, the acceleration process's sigma is raised to `manoeuvre_acceleration_sigma` (m/s²).
+    /// A slow rover's Gauss-Markov acceleration is a prior that its speed changes little (what lets
+    /// the IMU hold the speed through a fix outage); a start, a stop or a wheel hitting an edge
+    /// breaks it for a moment, and the filter must follow (Katwijk: 5 m behind after 30 s without
+    /// fixes when a start was held near zero; the simulator's rover starts at 1.3 m/s²).
+    pub manoeuvre_s: f64,
+    pub manoeuvre_acceleration_sigma: f64,
+    pub manoeuvre_window_s: f64,
+    pub manoeuvre_probability: f64,
 }
 
 impl Default for Constraints {
@@ -63,8 +80,13 @@ impl Default for Constraints {
             still_window_s: 0.3,
             still_gyro_ratio: 2.0,
             still_accel_ratio: 2.0,
+            still_shift_ratio: 5.4,
             still_odometry_speed: 0.01,
             still_odometry_rate: 0.01,
+            manoeuvre_s: 2.0,
+            manoeuvre_acceleration_sigma: 0.3,
+            manoeuvre_window_s: 0.1,
+            manoeuvre_probability: 0.999,
         }
     }
 }
@@ -81,11 +103,16 @@ impl Constraints {
             ("still_window_s", self.still_window_s),
             ("still_gyro_ratio", self.still_gyro_ratio),
             ("still_accel_ratio", self.still_accel_ratio),
+            ("still_shift_ratio", self.still_shift_ratio),
             ("still_odometry_speed", self.still_odometry_speed),
             ("still_odometry_rate", self.still_odometry_rate),
+            ("manoeuvre_acceleration_sigma", self.manoeuvre_acceleration_sigma),
+            ("manoeuvre_window_s", self.manoeuvre_window_s),
         ] {
             check_range(name, v, 0.0, 1e6, true)?;
         }
+        check_range("manoeuvre_s", self.manoeuvre_s, 0.0, 1e6, false)?;
+        check_range("manoeuvre_probability", self.manoeuvre_probability, 0.5, 1.0 - 1e-12, false)?;
         Ok(())
     }
 }
@@ -98,6 +125,20 @@ pub struct StillDetector {
     still: bool,
     since: Option<f64>,
     intervals: Vec<(f64, f64)>,
+    /// Sum and count of the specific force over the current still phase.
+    phase_sum: Vector3<f64>,
+    phase_n: usize,
+}
+
+impl StillDetector {
+    /// Whether `t` is within `manoeuvre_s` of the end of a still phase (the rover starting).
+    pub fn starting(&self, c: &Constraints, t: f64) -> bool {
+        !self.still
+            && self
+                .intervals
+                .last()
+                .is_some_and(|&(_, end)| t >= end && t - end < c.manoeuvre_s)
+    }
 }
 
 impl StillDetector {
@@ -147,8 +188,21 @@ impl StillDetector {
                 .map(|s| (s.2 - mean_a).norm_squared())
                 .sum::<f64>()
                 / (n * 3.0 * accel_sigma * accel_sigma);
-            tg < c.still_gyro_ratio && ta < c.still_accel_ratio
+            let shifted = self.still && self.phase_n > 0 && {
+                let np = self.phase_n as f64;
+                let d = mean_a - self.phase_sum / np;
+                d.norm_squared() / (3.0 * accel_sigma * accel_sigma * (1.0 / n + 1.0 / np))
+                    >= c.still_shift_ratio
+            };
+            tg < c.still_gyro_ratio && ta < c.still_accel_ratio && !shifted
         };
+        if still {
+            self.phase_sum += accel;
+            self.phase_n += 1;
+        } else {
+            self.phase_sum = Vector3::zeros();
+            self.phase_n = 0;
+        }
         match (self.still, still) {
             (false, true) => self.since = Some(t),
             (true, false) => {
@@ -160,6 +214,20 @@ impl StillDetector {
         }
         self.still = still;
         still
+    }
+
+    /// The per-axis variance of the specific force over the window (zeros before two samples).
+    pub fn accel_variance(&self) -> Vector3<f64> {
+        let n = self.window.len();
+        if n < 2 {
+            return Vector3::zeros();
+        }
+        let mean = self.window.iter().map(|s| s.2).sum::<Vector3<f64>>() / n as f64;
+        self.window
+            .iter()
+            .map(|s| (s.2 - mean).component_mul(&(s.2 - mean)))
+            .sum::<Vector3<f64>>()
+            / (n - 1) as f64
     }
 
     /// Whether the last sample was still.
