@@ -104,12 +104,26 @@ TURN_ON_GYRO_BIAS_SIGMA = 0.01
 TURN_ON_ACCEL_BIAS_SIGMA = 0.03
 
 
+#: The simulated SOLERO's motion (``log.meta["source"] == "solero.sim"``): its speed controller
+#: starts at 1.3 m/s² within a tenth of a second and its wheels hit sharp edges, accelerations that
+#: a ground rover's smooth default (0.03 m/s², tau 1 s) would refuse for the first sample of every
+#: manoeuvre; nearly white and wide instead, with the speed's wander small (what the earlier sessions
+#: tuned on the sharp edges: the accelerometers' 0.02 m/s² noise in the simulator is their only error).
+SIMULATED_SOLERO = {"acceleration_tau_s": 0.05, "acceleration_sigma": 5.0, "velocity_noise": 1e-4}
+
+
 def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -> _core.FilterParams:
-    """:class:`FilterParams` for a log, then ``overrides``: the IMU's mounting from
-    ``log.meta["body_from_imu"]`` (``x y z qw qx qy qz``: the IMU's position relative to O and its
-    rotation, body frame) or, without a rotation, ``log.meta["imu_position"]`` (the lever arm alone,
-    which the simulator records); the GNSS antenna's position relative to O from
-    ``log.meta["gnss_antenna"]``."""
+    """:class:`FilterParams` for a log, then ``overrides``:
+
+    - the IMU's mounting from ``log.meta["body_from_imu"]`` (``x y z qw qx qy qz``: the IMU's position
+      relative to O and its rotation, body frame) or, without a rotation, ``log.meta["imu_position"]``
+      (the lever arm alone, which the simulator records);
+    - the GNSS antenna's position relative to O from ``log.meta["gnss_antenna"]``;
+    - the IMU's white noise per sample from its densities, ``log.meta["noise"]["imu"]``
+      (``gyro_density`` rad/s/sqrt(Hz), ``accel_density`` m/s²/sqrt(Hz)) at
+      ``log.meta["rates_hz"]["imu"]``, as the simulator records them (a datasheet's values);
+    - for a simulator log, :data:`SIMULATED_SOLERO`'s motion model.
+    """
     kw: dict[str, float | bool | None] = {}
     meta = log.meta if log is not None else {}
     if "body_from_imu" in meta:
@@ -127,7 +141,15 @@ def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -
     if "gnss_antenna" in meta:
         ant = float_array(meta["gnss_antenna"], "log.meta['gnss_antenna']", (3,))
         kw.update(antenna_x=float(ant[0]), antenna_y=float(ant[1]), antenna_z=float(ant[2]))
+    noise = meta.get("noise", {}).get("imu", {}) if isinstance(meta.get("noise"), dict) else {}
+    rate = meta.get("rates_hz", {}).get("imu") if isinstance(meta.get("rates_hz"), dict) else None
+    if noise and rate:
+        for key, name in (("gyro_density", "gyro_sigma"), ("accel_density", "accel_sigma")):
+            if key in noise:
+                kw[name] = float(noise[key]) * float(np.sqrt(float(rate)))
     kw = {k: float(v) for k, v in kw.items()}
+    if meta.get("source") == "solero.sim":
+        kw.update(SIMULATED_SOLERO)
     kw.update(overrides)
     return FilterParams(**kw)
 

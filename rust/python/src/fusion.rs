@@ -226,6 +226,7 @@ fn fields() -> Vec<Field> {
         "accel_noise_from_window" => model.accel_noise_from_window;
         "zero_velocity" => constraints.zero_velocity;
         "nonholonomic" => constraints.nonholonomic;
+        "nonholonomic_with_odometry" => constraints.nonholonomic_with_odometry;
     ]);
     out.extend(num_fields![
         "rate_tau_s" => model.rate.tau_s;
@@ -860,7 +861,12 @@ pub fn fusion_run<'py>(
     let (out, windows) = py
         .detach(|| {
             rf::run(start, events, &options).map(|out| {
-                let w = monitor::nis_windows(&out.diagnostics, monitor_window_s, monitor_probability);
+                let w = monitor::nis_windows(
+                    &out.diagnostics,
+                    monitor_window_s,
+                    monitor_probability,
+                    MONITOR_MAX_RATE_HZ,
+                );
                 (out, w)
             })
         })
@@ -919,6 +925,9 @@ pub fn fusion_run<'py>(
     windows_to_py(py, &d, &windows)?;
     Ok(d)
 }
+
+/// The monitor's thinning of each sensor's innovations (see `solero_core::fusion::monitor`).
+const MONITOR_MAX_RATE_HZ: f64 = 10.0;
 
 fn check_monitor(py: Python<'_>, window_s: f64, probability: f64) -> PyResult<()> {
     if !(window_s.is_finite() && window_s > 0.0) {

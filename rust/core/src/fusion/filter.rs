@@ -18,6 +18,12 @@ use nalgebra::{DMatrix, DVector, Vector3};
 /// Times closer than this (s) are one instant.
 pub const SAME_INSTANT_S: f64 = 1e-9;
 
+/// The non-holonomic constraint stands in for odometry: it is applied only when no odometry
+/// measurement came within this time (s), since odometry measures the body velocity it assumes
+/// (an articulated chassis on hills moves its centre vertically in the body frame: the constraint
+/// cost the simulated hills 98 mm at the goal against 21 mm without).
+pub const ODOMETRY_COVERS_S: f64 = 1.0;
+
 /// The longest prediction accepted (s, 11.6 days): beyond it the covariance of a 30-state
 /// filter loses every digit (a timestamp in the wrong unit, nanoseconds read as seconds).
 pub const MAX_PREDICTION_S: f64 = 1e6;
@@ -139,6 +145,8 @@ pub struct RoverFilter {
     /// The manoeuvre test's threshold for the last window's degrees of freedom, and for one sample.
     manoeuvre_threshold: (usize, f64),
     manoeuvre_onset: f64,
+    /// The time of the last odometry measurement (the non-holonomic constraint stands in for one).
+    last_odometry: f64,
 }
 
 fn check_finite(what: &str, v: &[f64]) -> Result<(), FusionError> {
@@ -201,6 +209,7 @@ impl RoverFilter {
             manoeuvre_until: f64::NEG_INFINITY,
             manoeuvre_threshold: (0, f64::INFINITY),
             manoeuvre_onset: super::monitor::chi2_quantile(constraints_probability, 3),
+            last_odometry: f64::NEG_INFINITY,
         })
     }
 
@@ -412,7 +421,11 @@ impl RoverFilter {
                 applied.push((Sensor::ZeroVelocity, self.apply(t, &m, &[0.0; 3], gate)?));
                 self.last_zero_velocity = t;
             }
-        } else if !still && c.nonholonomic && due(self.last_nonholonomic) {
+        } else if !still
+            && c.nonholonomic
+            && (c.nonholonomic_with_odometry || t - self.last_odometry > ODOMETRY_COVERS_S)
+            && due(self.last_nonholonomic)
+        {
             let m = sensors::BodyVelocity {
                 axes: vec![1, 2],
                 sigmas: vec![c.nonholonomic_sigma_y, c.nonholonomic_sigma_z],
@@ -456,6 +469,7 @@ impl RoverFilter {
         let params = self.params.clone();
         let z = [velocity[0], velocity[1], velocity[2], yaw_rate];
         check_finite("measurement", &z)?;
+        self.last_odometry = t;
         let speed = Vector3::from(velocity).norm();
         self.detector
             .odometry(&self.constraints, t, speed, yaw_rate);

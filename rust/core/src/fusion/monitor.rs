@@ -7,6 +7,16 @@
 //! `probability` interval (0.99: the 0.5 % and 99.5 % points) is flagged: above it, the filter is
 //! overconfident or the sensor is off; below it, the filter is pessimistic. Consecutive flagged
 //! windows of one sensor merge into one interval.
+//!
+//! Two refinements keep the test honest on real logs:
+//! - innovations closer than `1 / max_rate_hz` to the last one taken are skipped: at 125 Hz an
+//!   IMU's innovations are correlated by its vibration and by the states that follow it, and a sum
+//!   of thousands of them tests nothing but that correlation (a chi-square of 3750 degrees of
+//!   freedom has its 99 % interval within 6 % of its mean);
+//! - the IMU's halves and the motion constraints are tested for overconfidence only (no lower
+//!   bound): their noise is a vibration variance measured in a window or a design margin (the
+//!   non-holonomic constraint's sigma covers skid and bumps), which a consistent filter's
+//!   innovations stay below; only their upper side says the filter is wrong.
 
 use super::filter::{Diagnostic, Sensor};
 
@@ -225,17 +235,47 @@ pub fn windows(
     out
 }
 
+/// Whether a sensor's NIS is tested on its upper side only (see the module doc).
+pub fn one_sided(sensor: Sensor) -> bool {
+    matches!(
+        sensor,
+        Sensor::Gyro
+            | Sensor::Accel
+            | Sensor::ZeroVelocity
+            | Sensor::ZeroRate
+            | Sensor::Nonholonomic
+    )
+}
+
 /// Per-sensor NIS windows of a run's diagnostics (accepted updates only: a gated measurement did
-/// not enter the estimate).
-pub fn nis_windows(diagnostics: &[Diagnostic], window_s: f64, probability: f64) -> Vec<Window> {
+/// not enter the estimate), each sensor thinned to at most `max_rate_hz` innovations a second.
+pub fn nis_windows(
+    diagnostics: &[Diagnostic],
+    window_s: f64,
+    probability: f64,
+    max_rate_hz: f64,
+) -> Vec<Window> {
+    let spacing = 1.0 / max_rate_hz;
     let mut out = Vec::new();
     for sensor in Sensor::ALL {
-        let samples: Vec<(f64, f64, usize)> = diagnostics
+        let mut last = f64::NEG_INFINITY;
+        let mut samples: Vec<(f64, f64, usize)> = Vec::new();
+        for d in diagnostics
             .iter()
             .filter(|d| d.sensor == sensor && d.report.accepted)
-            .map(|d| (d.t, d.report.nis, d.report.innovation.len()))
-            .collect();
-        out.extend(windows(&samples, Some(sensor), window_s, probability));
+        {
+            if d.t - last >= spacing - 1e-9 {
+                samples.push((d.t, d.report.nis, d.report.innovation.len()));
+                last = d.t;
+            }
+        }
+        let mut w = windows(&samples, Some(sensor), window_s, probability);
+        if one_sided(sensor) {
+            for x in &mut w {
+                x.lower = 0.0;
+            }
+        }
+        out.extend(w);
     }
     out
 }

@@ -14,13 +14,18 @@
 //! sensors and the zero-rate updates say. `gyro_input = false` is the paper's model, kept for
 //! comparison.
 //!
-//! The acceleration half is kept by default (`accel_input = false`): for a slow ground rover the
-//! Gauss-Markov acceleration is a prior that its speed changes little, which the accelerometers'
-//! vibration, tilt and bias errors cannot overturn (Katwijk: a sustained 0.18 m/s² offset of the
-//! x accelerometer when the drive starts; integrated as a strapdown navigator does, 10 s without
-//! fixes cost more than extrapolating the last fixes). With `accel_input = true` the accelerometers
-//! drive the velocity instead (`a = R (accel - ba) - g e_z`), as for a vehicle whose accelerations
-//! are large and brief.
+//! The acceleration half is kept by default (`accel_input = false`), with a ground rover's values:
+//! on a slow rover the accelerometers' low frequencies are its tilt and bias errors and its
+//! drive's vibration, not its accelerations (Katwijk: a 1.5 mm/s² error in the along-track
+//! acceleration, 0.01 deg of tilt, is 0.7 m after 30 s without fixes). So the acceleration is a
+//! small, fast Gauss-Markov process (sigma 0.005 m/s², tau 0.3 s), the speed wanders as a random
+//! walk (`velocity_noise` 1e-3 m²/s³), the accelerometers mostly measure the tilt, and the
+//! acceleration opens to `manoeuvre_acceleration_sigma` where they stand out of their noise: a
+//! start, a stop, a wheel hitting an edge (see [`super::still::Constraints`]). Measured on Katwijk
+//! with fixes withheld, every 10 s and 30 s window at 5 s steps: 0.31 and 1.51 m at the outages'
+//! ends against 0.48 and 2.25 m for extrapolating the last two fixes. With `accel_input = true` the
+//! accelerometers drive the velocity instead (`a = R (accel - ba) - g e_z`), as for a vehicle whose
+//! accelerations are large against its sensor errors.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -110,17 +115,21 @@ impl Default for ModelParams {
                 tau_s: 0.5,
                 sigma: 0.5,
             },
+            // a ground rover's speed changes little (see the module doc); manoeuvres open it
             accel: GaussMarkov {
-                tau_s: 0.05,
-                sigma: 5.0,
+                tau_s: 0.3,
+                sigma: 0.005,
             },
+            // the drift after the turn-on bias (measured at rest or learnt from the start's spread)
             gyro_bias: GaussMarkov {
                 tau_s: 1000.0,
-                sigma: 0.01,
+                sigma: 5e-4,
             },
+            // the accelerometers' offset includes the IMU's tilt against the chassis under load and
+            // the drive's vibration rectification (Katwijk: 0.2 m/s² between rest and driving)
             accel_bias: GaussMarkov {
                 tau_s: 1000.0,
-                sigma: 0.03,
+                sigma: 0.1,
             },
             gyro_scale: GaussMarkov {
                 tau_s: 1000.0,
@@ -131,7 +140,8 @@ impl Default for ModelParams {
                 sigma: 0.05,
             },
             position_noise: 1e-6,
-            velocity_noise: 1e-4,
+            // the speed's slow wander (0.055 m/s in 3 s), which the accelerometers cannot follow
+            velocity_noise: 1e-3,
             attitude_noise: 1e-6,
             gravity: 9.81,
             gyro_sigma: 5e-3,

@@ -29,8 +29,10 @@ pub struct Constraints {
     /// Zero-velocity and zero-rate updates while the detector says still.
     pub zero_velocity: bool,
     /// Non-holonomic constraint while driving: O does not move sideways or vertically in the body
-    /// frame.
+    /// frame; applied only where no odometry measures the body velocity (none in the last second).
     pub nonholonomic: bool,
+    /// Apply the non-holonomic constraint beside odometry too.
+    pub nonholonomic_with_odometry: bool,
     /// Zero-velocity update's standard deviation, m/s (the IMU point's vibration at rest).
     pub zero_velocity_sigma: f64,
     /// Zero-rate update's standard deviation, rad/s (beyond the gyro noise, per IMU sample).
@@ -72,10 +74,14 @@ impl Default for Constraints {
         Constraints {
             zero_velocity: true,
             nonholonomic: true,
+            nonholonomic_with_odometry: false,
             zero_velocity_sigma: 0.01,
             zero_rate_sigma: 1e-4,
             nonholonomic_sigma_y: 0.02,
-            nonholonomic_sigma_z: 0.02,
+            // loose: an IMU pitched against the chassis (Katwijk: 2.4 deg at rest) sees the
+            // chassis' own velocity with a vertical part, and a tight constraint reads the speed
+            // from the pitch (0.02 m/s: the speed 30 s into a fix outage 30 % low)
+            nonholonomic_sigma_z: 0.1,
             constraint_period_s: 0.1,
             still_window_s: 0.3,
             still_gyro_ratio: 2.0,
@@ -84,7 +90,7 @@ impl Default for Constraints {
             still_odometry_speed: 0.01,
             still_odometry_rate: 0.01,
             manoeuvre_s: 2.0,
-            manoeuvre_acceleration_sigma: 0.3,
+            manoeuvre_acceleration_sigma: 1.0,
             manoeuvre_window_s: 0.1,
             manoeuvre_probability: 0.999,
         }
