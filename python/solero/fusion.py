@@ -326,13 +326,20 @@ class FusionResult:
         keep = self.diagnostics["sensor"] == name
         return {k: v[keep] for k, v in self.diagnostics.items()}
 
-    def flagged(self, sensor: str | None = None) -> list[tuple[str, float, float]]:
+    def flagged(self, sensor: str | None = None, side: str | None = None) -> list[tuple[str, float, float]]:
         """The monitor's flagged windows merged into intervals ``(sensor, start, end)``: where a
-        sensor's summed NIS left its interval, consecutive windows as one (optionally of one
-        sensor)."""
+        sensor's summed NIS left its interval, consecutive windows as one; optionally of one
+        ``sensor``, and of one ``side``: ``"high"`` (above the interval: the filter overconfident,
+        or the sensor off) or ``"low"`` (below it: the filter pessimistic)."""
         if sensor is not None and sensor not in DIAGNOSTIC_SENSORS:
             raise InputError(f"sensor: expected one of {DIAGNOSTIC_SENSORS} or None, got {sensor!r}")
-        return _merge_flagged(self.monitor, sensor)
+        if side not in (None, "high", "low"):
+            raise InputError(f"side: expected 'high', 'low' or None, got {side!r}")
+        table = self.monitor
+        if side is not None and table:
+            table = dict(table)
+            table["flagged"] = table["statistic"] > table["upper"] if side == "high" else table["statistic"] < table["lower"]
+        return _merge_flagged(table, sensor)
 
 
 def _monitor_table(out: dict, prefix: str = "monitor_") -> dict[str, np.ndarray]:
@@ -710,14 +717,13 @@ def static_alignment(
     max_s: float = 60.0,
 ) -> dict | None:
     """The still start of an IMU stream and what it tells: ``t_start``, ``t_end`` (s) and
-    ``samples`` of the still prefix (the still detector, with the prefix's gyro mean as the bias),
+    ``samples`` of the still prefix (windows of ``still_window_s`` whose mean rate and specific
+    force agree with the prefix's, at the chi-square 99.9 % point, the noise measured in the data),
     ``gyro_bias`` (its gyro mean, rad/s: the turn-on bias), ``gyro_std``, ``accel_std`` (the noise
     per sample, a measurement of ``gyro_sigma`` and ``accel_sigma``), ``roll``, ``pitch`` (rad, from
     the mean specific force) and ``gravity`` (its norm, m/s²), all in the body frame (``params``'
-    mounting rotation applied). None if the log does not start still for ``min_s``.
-
-    The detector judges stillness against ``params``' ``gyro_sigma`` and ``accel_sigma``; give the
-    IMU's own (for example the standard deviations over a stretch known to be still).
+    mounting rotation applied). None if the log does not start still for ``min_s``, or if its
+    gyro mean exceeds 0.1 rad/s (a turn, not a bias).
     """
     params = params if params is not None else FilterParams()
     c = np.ascontiguousarray
@@ -821,7 +827,9 @@ def _start(
         if len(pos_t):
             k = int(np.argmin(np.abs(pos_t - t0)))
             position = pos[k]
-            kw["position_sigma"] = float(np.sqrt(np.max(np.diag(pos_cov[k].reshape(3, 3))))) + 0.05
+            fix_sigma = float(np.sqrt(np.max(np.diag(pos_cov[k].reshape(3, 3)))))
+            # at rest the fix is where the rover is; moving, it is up to a fix interval away
+            kw["position_sigma"] = 2.0 * fix_sigma if al is not None else fix_sigma + 0.05
         roll = al["roll"] if al else 0.0
         pitch = al["pitch"] if al else 0.0
         if heading == "auto":

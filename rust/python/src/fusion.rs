@@ -282,6 +282,7 @@ fn fields() -> Vec<Field> {
         "still_odometry_rate" => constraints.still_odometry_rate;
         "manoeuvre_s" => constraints.manoeuvre_s;
         "manoeuvre_acceleration_sigma" => constraints.manoeuvre_acceleration_sigma;
+        "manoeuvre_velocity_noise" => constraints.manoeuvre_velocity_noise;
         "manoeuvre_window_s" => constraints.manoeuvre_window_s;
         "manoeuvre_probability" => constraints.manoeuvre_probability;
     ]);

@@ -55,7 +55,7 @@ fn positive(py: Python<'_>, v: f64, name: &str) -> PyResult<f64> {
 /// `min_s`): `t_start`, `t_end`, `samples`, `gyro_bias` (3,) rad/s, `gyro_std`, `accel_std` (3,),
 /// `roll`, `pitch` (rad), `gravity` (m/s²), all in the body frame.
 #[pyfunction]
-#[pyo3(signature = (t, gyro, accel, params, min_s=1.0, max_s=60.0, max_bias=0.1))]
+#[pyo3(signature = (t, gyro, accel, params, min_s=1.0, max_s=60.0, max_bias=0.1, probability=0.999))]
 #[allow(clippy::too_many_arguments)]
 pub fn static_alignment<'py>(
     py: Python<'py>,
@@ -66,23 +66,17 @@ pub fn static_alignment<'py>(
     min_s: f64,
     max_s: f64,
     max_bias: f64,
+    probability: f64,
 ) -> PyResult<Option<Bound<'py, PyDict>>> {
     let (t, g, a) = imu_body(py, t, gyro, Some(accel), params)?;
     let (min_s, max_s) = (positive(py, min_s, "min_s")?, positive(py, max_s, "max_s")?);
     let max_bias = positive(py, max_bias, "max_bias")?;
-    let m = params.model_params();
+    if !(probability > 0.5 && probability < 1.0) {
+        return Err(input_error(py, format!("probability: expected a value in (0.5, 1), got {probability}")));
+    }
+    let window = params.constraints().still_window_s;
     let found = py.detach(|| {
-        init::static_alignment(
-            &t,
-            &g,
-            &a,
-            params.constraints(),
-            m.gyro_sigma,
-            m.accel_sigma,
-            min_s,
-            max_s,
-            max_bias,
-        )
+        init::static_alignment(&t, &g, &a, window, min_s, max_s, max_bias, probability)
     });
     let Some(al) = found else {
         return Ok(None);

@@ -270,6 +270,7 @@ impl RoverFilter {
         let (xn, f, q) = if self.manoeuvring(t) {
             let mut p = self.params.clone();
             p.accel.sigma = p.accel.sigma.max(self.constraints.manoeuvre_acceleration_sigma);
+            p.velocity_noise = p.velocity_noise.max(self.constraints.manoeuvre_velocity_noise);
             propagate::predict(&p, self.filter.x(), dt, clone, driven)
         } else {
             propagate::predict(&self.params, self.filter.x(), dt, clone, driven)

@@ -6,7 +6,6 @@
 //! (the course over ground is then its heading, to the sideslip).
 
 use super::state::euler_rate_matrix;
-use super::still::{Constraints, StillDetector};
 use crate::geometry::wrap_angle;
 use nalgebra::Vector3;
 
@@ -28,76 +27,92 @@ pub struct Alignment {
     pub gravity: f64,
 }
 
+/// Mean and per-axis variance of `v[a..b]`.
+fn window_stats(v: &[Vector3<f64>], a: usize, b: usize) -> (Vector3<f64>, Vector3<f64>) {
+    let n = (b - a) as f64;
+    let mean = v[a..b].iter().sum::<Vector3<f64>>() / n;
+    let var = v[a..b]
+        .iter()
+        .map(|x| (x - mean).component_mul(&(x - mean)))
+        .sum::<Vector3<f64>>()
+        / (n - 1.0).max(1.0);
+    (mean, var)
+}
+
 /// The still prefix of an IMU stream (body frame) and its alignment, or `None` if the log does not
-/// start still for at least `min_s`. The prefix is read by the still detector with the gyro mean of
-/// the prefix so far as its bias, and ends at the first sample it calls moving or at `max_s`. A
-/// gyro mean above `max_bias` (rad/s) is a turn, not a bias: no alignment.
+/// start still for at least `min_s`.
+///
+/// The prefix grows window by window (`window_s` each) while every window's mean gyro rate and
+/// mean specific force agree with the prefix's so far: `sum (m_w - m_p)² / (s_w²/n_w + s_p²/n_p)`
+/// below the chi-square `probability` point with 3 degrees of freedom, for each sensor, with the
+/// variances measured in the windows themselves. A test of the means, with the noise taken from
+/// the data, holds where the vibration changes (a MAV's propellers spinning up on the ground: 0.01
+/// to 0.1 rad/s within its still start), which a test against fixed sigmas does not; at rest the
+/// means are the biases and gravity, and any rotation or acceleration moves them. It ends at the
+/// first window that disagrees or at `max_s`. A gyro mean above `max_bias` (rad/s) is a turn, not a
+/// bias: no alignment (a steady turn slower than that is indistinguishable from a bias).
 #[allow(clippy::too_many_arguments)]
 pub fn static_alignment(
     t: &[f64],
     gyro: &[Vector3<f64>],
     accel: &[Vector3<f64>],
-    constraints: &Constraints,
-    gyro_sigma: f64,
-    accel_sigma: f64,
+    window_s: f64,
     min_s: f64,
     max_s: f64,
     max_bias: f64,
+    probability: f64,
 ) -> Option<Alignment> {
     let n = t.len().min(gyro.len()).min(accel.len());
-    if n < 2 {
+    if n < 4 {
         return None;
     }
-    let mut det = StillDetector::default();
-    let mut sum = Vector3::zeros();
-    let mut end = 0usize;
-    let mut seen_still = false;
-    for k in 0..n {
-        if t[k] - t[0] > max_s {
-            break;
-        }
-        sum += gyro[k];
-        let mean = sum / (k + 1) as f64;
-        let still = det.imu(
-            constraints,
-            gyro_sigma,
-            accel_sigma,
-            t[k],
-            gyro[k],
-            accel[k],
-            mean,
-        );
-        // the detector needs a full window before it can say still
-        if t[k] - t[0] < constraints.still_window_s {
-            end = k;
-            continue;
-        }
-        if !still {
-            break;
-        }
-        seen_still = true;
-        end = k;
-    }
-    if !seen_still || t[end] - t[0] < min_s {
-        return None;
-    }
-    let m = end + 1;
-    let mean = |v: &[Vector3<f64>]| v[..m].iter().sum::<Vector3<f64>>() / m as f64;
-    let std = |v: &[Vector3<f64>], mu: &Vector3<f64>| {
-        let s: Vector3<f64> = v[..m].iter().map(|x| (x - mu).component_mul(&(x - mu))).sum();
-        (s / m as f64).map(f64::sqrt)
+    let threshold = super::monitor::chi2_quantile(probability, 3);
+    let disagree = |a: (Vector3<f64>, Vector3<f64>, f64), b: (Vector3<f64>, Vector3<f64>, f64)| {
+        let d = a.0 - b.0;
+        let s = a.1 / a.2 + b.1 / b.2;
+        (0..3)
+            .map(|i| d[i] * d[i] / s[i].max(1e-30))
+            .sum::<f64>()
+            > threshold
     };
-    let (g, a) = (mean(gyro), mean(accel));
+    let mut end = 0usize; // the prefix is [0, end)
+    let mut start = 0usize;
+    while start < n {
+        let mut stop = start;
+        while stop < n && t[stop] - t[start] < window_s {
+            stop += 1;
+        }
+        if stop - start < 2 || t[stop - 1] - t[0] > max_s {
+            break;
+        }
+        if end > 0 {
+            let (wg, vg) = window_stats(gyro, start, stop);
+            let (wa, va) = window_stats(accel, start, stop);
+            let (pg, pvg) = window_stats(gyro, 0, end);
+            let (pa, pva) = window_stats(accel, 0, end);
+            let (nw, np) = ((stop - start) as f64, end as f64);
+            if disagree((wg, vg, nw), (pg, pvg, np)) || disagree((wa, va, nw), (pa, pva, np)) {
+                break;
+            }
+        }
+        end = stop;
+        start = stop;
+    }
+    if end < 2 || t[end - 1] - t[0] < min_s {
+        return None;
+    }
+    let (g, gv) = window_stats(gyro, 0, end);
+    let (a, av) = window_stats(accel, 0, end);
     if g.norm() > max_bias {
         return None;
     }
     Some(Alignment {
         t_start: t[0],
-        t_end: t[end],
-        samples: m,
+        t_end: t[end - 1],
+        samples: end,
         gyro_bias: g,
-        gyro_std: std(gyro, &g),
-        accel_std: std(accel, &a),
+        gyro_std: gv.map(f64::sqrt),
+        accel_std: av.map(f64::sqrt),
         roll: a.y.atan2(a.z),
         pitch: (-a.x).atan2(a.y.hypot(a.z)),
         gravity: a.norm(),
@@ -287,16 +302,14 @@ mod tests {
     #[test]
     fn a_still_start_gives_the_biases_and_the_tilt() {
         let (t, gy, ac, bias) = log();
-        let c = Constraints::default();
-        let a = static_alignment(&t, &gy, &ac, &c, 0.003, 0.05, 1.0, 60.0, 0.1).unwrap();
+        let a = static_alignment(&t, &gy, &ac, 0.3, 1.0, 60.0, 0.1, 0.999).unwrap();
         assert!(a.t_end > 4.8 && a.t_end < 5.1, "prefix ends at {}", a.t_end);
         // 500 samples of 3e-3 rad/s noise: 1.3e-4 per axis
         assert!((a.gyro_bias - bias).norm() < 6e-4, "{:?}", a.gyro_bias);
         assert!((a.roll - 0.02).abs() < 2e-3 && (a.pitch + 0.03).abs() < 2e-3);
         // a log that starts turning faster than any gyro bias has no static alignment (a steady
         // turn slower than `max_bias` would be indistinguishable from a bias)
-        assert!(static_alignment(&t[500..], &gy[500..], &ac[500..], &c, 0.003, 0.05, 1.0, 60.0, 0.1)
-            .is_none());
+        assert!(static_alignment(&t[500..], &gy[500..], &ac[500..], 0.3, 1.0, 60.0, 0.1, 0.999).is_none());
     }
 
     #[test]

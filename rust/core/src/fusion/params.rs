@@ -19,10 +19,10 @@
 //! drive's vibration, not its accelerations (Katwijk: a 1.5 mm/s² error in the along-track
 //! acceleration, 0.01 deg of tilt, is 0.7 m after 30 s without fixes). So the acceleration is a
 //! small, fast Gauss-Markov process (sigma 0.005 m/s², tau 0.3 s), the speed wanders as a random
-//! walk (`velocity_noise` 1e-3 m²/s³), the accelerometers mostly measure the tilt, and the
+//! walk (`velocity_noise` 1.5e-3 m²/s³), the accelerometers mostly measure the tilt, and the
 //! acceleration opens to `manoeuvre_acceleration_sigma` where they stand out of their noise: a
 //! start, a stop, a wheel hitting an edge (see [`super::still::Constraints`]). Measured on Katwijk
-//! with fixes withheld, every 10 s and 30 s window at 5 s steps: 0.31 and 1.51 m at the outages'
+//! with fixes withheld, every 10 s and 30 s window at 5 s steps: 0.31 and 1.46 m at the outages'
 //! ends against 0.48 and 2.25 m for extrapolating the last two fixes. With `accel_input = true` the
 //! accelerometers drive the velocity instead (`a = R (accel - ba) - g e_z`), as for a vehicle whose
 //! accelerations are large against its sensor errors.
@@ -140,8 +140,8 @@ impl Default for ModelParams {
                 sigma: 0.05,
             },
             position_noise: 1e-6,
-            // the speed's slow wander (0.055 m/s in 3 s), which the accelerometers cannot follow
-            velocity_noise: 1e-3,
+            // the speed's slow wander (0.067 m/s in 3 s), which the accelerometers cannot follow
+            velocity_noise: 1.5e-3,
             attitude_noise: 1e-6,
             gravity: 9.81,
             gyro_sigma: 5e-3,

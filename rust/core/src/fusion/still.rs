@@ -65,6 +65,8 @@ pub struct Constraints {
     /// fixes when a start was held near zero; the simulator's rover starts at 1.3 m/s²).
     pub manoeuvre_s: f64,
     pub manoeuvre_acceleration_sigma: f64,
+    /// And the velocity's white noise density is raised to this (m²/s³) in a manoeuvre.
+    pub manoeuvre_velocity_noise: f64,
     pub manoeuvre_window_s: f64,
     pub manoeuvre_probability: f64,
 }
@@ -91,6 +93,7 @@ impl Default for Constraints {
             still_odometry_rate: 0.01,
             manoeuvre_s: 2.0,
             manoeuvre_acceleration_sigma: 1.0,
+            manoeuvre_velocity_noise: 0.0,
             manoeuvre_window_s: 0.1,
             manoeuvre_probability: 0.999,
         }
@@ -118,6 +121,7 @@ impl Constraints {
             check_range(name, v, 0.0, 1e6, true)?;
         }
         check_range("manoeuvre_s", self.manoeuvre_s, 0.0, 1e6, false)?;
+        check_range("manoeuvre_velocity_noise", self.manoeuvre_velocity_noise, 0.0, 1e6, false)?;
         check_range("manoeuvre_probability", self.manoeuvre_probability, 0.5, 1.0 - 1e-12, false)?;
         Ok(())
     }
