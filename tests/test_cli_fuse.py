@@ -11,7 +11,7 @@ import pytest
 from bagmaker import bag_path, make_fix, make_imu, typestore, write_bag
 
 import solero.io
-from solero import SensorLog, Trajectory
+from solero import Trajectory
 from solero.cli import fusion_arguments, main
 
 T0_NS = 1_700_000_000_000_000_000
@@ -94,25 +94,16 @@ def test_fuse_a_ros2_bag_with_named_topics_and_a_saved_log(tmp_path):
     assert np.array_equal(ta.poses, tb.poses) and np.array_equal(ta.t, tb.t)
 
 
-def test_gnss_is_fused_as_position_fixes():
-    """The one mapping from the command line's sensors to fusion.run's: gnss -> 'position' with
-    fixes=gnss_fixes(log), the others unchanged."""
-    log = SensorLog(
-        {
-            "gnss": {
-                "t": [0.0, 1.0],
-                "latitude": [52.0, 52.0001],
-                "longitude": [4.0, 4.0],
-                "altitude": [0.0, 0.0],
-                "cov": np.tile(np.eye(3), (2, 1, 1)),
-            }
-        }
-    )
-    sensors, kwargs = fusion_arguments(log, ("imu", "gnss", "odometry"))
-    assert sensors == ("imu", "position", "odometry") and set(kwargs) == {"fixes"}
-    want = solero.io.gnss_fixes(log)
-    assert all(np.array_equal(x, y) for x, y in zip(kwargs["fixes"], want, strict=True))
-    assert fusion_arguments(log, ("imu",)) == (("imu",), {})
+def test_gnss_is_fused_as_position_fixes(bag):
+    """The command line's sensors reach fusion.run unchanged; its 'gnss' is the log's fixes through
+    gnss_fixes: the same estimate as 'position' with fixes=gnss_fixes(log)."""
+    log = solero.io.read_rosbag(bag)
+    assert fusion_arguments(log, ("imu", "gnss")) == (("imu", "gnss"), {})
+    from solero import fusion
+
+    direct = fusion.run(log, ("imu", "gnss"))
+    by_hand = fusion.run(log, ("imu", "position"), fixes=solero.io.gnss_fixes(log))
+    assert np.array_equal(direct.states, by_hand.states)
 
 
 def test_progress_bar_while_reading(bag, tmp_path, capsys):
@@ -134,7 +125,7 @@ def test_bad_input_is_one_line(bag, tmp_path, capsys):
     fails(
         capsys,
         ["fuse", str(bag), "--topics", "imu=/imu/data", "--out", str(tmp_path / "x.tum")],
-        "log: expected a 'gnss' stream of GNSS fixes",
+        "needs a 'gnss' stream",
     )
     fails(capsys, ["fuse", str(bag), "--out", "x.bag", "--out-format", "tum"], "ends in .bag but --out-format is tum")
     foreign = tmp_path / "junk.bag"

@@ -57,7 +57,8 @@ def block_log():
 def test_a_gyro_bias_step_is_tracked_and_flagged(block_log):
     """+0.02 rad/s on the z gyro from t = 6 s: the heading stays within a degree of the unfaulted
     run's (3D-Odometry's yaw rate holds it), the z-bias estimate takes at least half of the step
-    within 6 s (its process is slow, tau 1000 s), and the gyro's innovations show the step."""
+    within 6 s (its process is slow, tau 1000 s), and the innovations show the step: the gyros drive
+    the prediction, so it is the odometry's yaw rate that disagrees with them."""
     gyro = block_log.imu.gyro.copy()
     step = block_log.imu.t >= 6.0
     gyro[step, 2] += 0.02
@@ -67,12 +68,12 @@ def test_a_gyro_bias_step_is_tracked_and_flagged(block_log):
     bz = res.states[:, fusion.STATE["bg"]][:, 2] - clean.states[:, fusion.STATE["bg"]][:, 2]
     late = res.trajectory.t > 12.0
     yaw = np.degrees(np.abs(res.states[-1, 8] - clean.states[-1, 8]))
-    g = res.sensor("gyro")
+    g = res.sensor("odometry")
     before = np.median(g["nis"][(g["t"] > 3.0) & (g["t"] < 6.0)])
     after = np.max(g["nis"][(g["t"] >= 6.0) & (g["t"] < 7.0)])
     print(
         f"\nz-gyro bias step 0.02 rad/s at 6 s: estimated step {np.median(bz[late]):.4f} rad/s after 12 s; "
-        f"final heading {yaw:.2f}° from the unfaulted run; gyro NIS median {before:.3f} before, max {after:.2f} just after"
+        f"final heading {yaw:.2f}° from the unfaulted run; odometry NIS median {before:.3f} before, max {after:.2f} just after"
     )
     assert np.median(bz[late]) > 0.01
     assert yaw < 1.0
@@ -85,7 +86,7 @@ def test_a_gyro_bias_step_is_tracked_and_flagged(block_log):
 def test_an_encoder_dropout_is_flagged_and_bridged_by_the_imu(block_log):
     """Encoders frozen for 2 s while the rover drives (t 3-5 s, on flat ground before the block):
     odometry loses about 0.16 m. At constant speed the IMU sees no deceleration to contradict the
-    odometry's "stopped", so a filter that takes it follows it (its innovations rise only 4x, far
+    odometry's "stopped", so a filter that takes it follows it (its innovations rise only 2-4x, far
     below a gate). Frozen counts while the rover is commanded to move are flagged instead
     (``solero.odometry.frozen_encoders``), and the fusion leaves those measurements out: the IMU
     carries the velocity through the gap."""
@@ -112,7 +113,7 @@ def test_an_encoder_dropout_is_flagged_and_bridged_by_the_imu(block_log):
         f"({flagged.min():.2f}-{flagged.max():.2f} s) and fused without them {e_fus * 1e3:.0f} mm"
     )
     assert e_odo > 0.15
-    assert e_taken < e_odo + 0.05 and nis_rise > 3
+    assert e_taken < e_odo + 0.05 and nis_rise > 2
     assert len(flagged) >= 18 and flagged.min() >= 3.0 and flagged.max() <= 5.1, "the dropout is flagged, only it"
     assert len(fusion.run(block_log, SENSORS).odometry_frozen) == 0, "nothing flagged without the fault"
     assert e_fus < 0.5 * e_odo, "the IMU bridges the gap"
@@ -189,9 +190,11 @@ def test_nees_returns_inside_its_bounds_after_each_fault():
     from solero.reference.filterpy_ekf import simulate_model
 
     gates = {"gate_odometry": chi2.ppf(0.999, 4), "gate_accel": chi2.ppf(0.999, 3), "gate_gyro": chi2.ppf(0.999, 3)}
+    # the model's own data: no still phases or wheels, so the motion constraints and window noise off
     params = fusion.FilterParams(
-        rate_sigma=0.2, acceleration_sigma=0.2, gyro_bias_sigma=0.005, accel_bias_sigma=0.05, **gates
-    )
+        rate_sigma=0.2, acceleration_sigma=0.2, gyro_bias_sigma=0.005, accel_bias_sigma=0.05, **gates,
+        zero_velocity=False, nonholonomic=False, accel_noise_from_window=False,
+    )  # fmt: skip
     runs, slip, shock = 10, (10.0, 11.0), 30.0
     series, rejected_slip, rejected_shock = [], 0, 0
     for k in range(runs):
@@ -203,9 +206,10 @@ def test_nees_returns_inside_its_bounds_after_each_fault():
             gyro, accel = r["imu"]
             if abs(t - shock) < 0.005:
                 gyro, accel = gyro + [0.0, 0.0, 1.0], accel + [5.0, 0.0, 0.0]
-            g, a = f.update_imu(t, gyro, accel)
+            rep = f.update_imu(t, gyro, accel)
             if abs(t - shock) < 0.005:
-                rejected_shock += (not g["accepted"]) + (not a["accepted"])
+                # the gyros drive the prediction (no gate); the accelerometers' gate sees the shock
+                rejected_shock += sum(not r["accepted"] for r in (rep["gyro"], rep["accel"]) if r is not None)
             if "incl" in r:
                 f.update_inclinometer(t, *r["incl"])
             if "odo" in r and not 20.0 <= t < 22.0:
@@ -242,7 +246,7 @@ def test_nees_returns_inside_its_bounds_after_each_fault():
         f"{rejected_shock}/{2 * runs} shocked IMU updates"
     )
     assert rejected_slip >= 0.8 * runs * 10, "the gate flags the slipping odometry"
-    assert rejected_shock == 2 * runs, "the gates flag both halves of the shocked IMU sample"
+    assert rejected_shock == runs, "the accelerometers' gate flags the shocked IMU sample (the gyros are the input)"
     assert all(v >= 0.9 for v in fractions.values()), fractions
 
 

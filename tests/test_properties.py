@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from solero import FileFormatError, InputError, SensorLog, Trajectory, _core
-from solero.errors import NumericalError
 from solero import evaluate as ev
+from solero.errors import NumericalError
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -340,7 +340,9 @@ def test_the_monitor_flags_a_fix_offset_and_nothing_else():
 
 
 def test_initial_state_takes_velocity_and_biases():
-    x0, P0 = F.initial_state(velocity=[0.1, 0.2, 0.0], gyro_bias=[1e-3, 0, 0], accel_bias=[0, 0.05, 0], gyro_bias_sigma=1e-4)
+    x0, P0 = F.initial_state(
+        velocity=[0.1, 0.2, 0.0], gyro_bias=[1e-3, 0, 0], accel_bias=[0, 0.05, 0], gyro_bias_sigma=1e-4
+    )
     assert np.allclose(x0[F.STATE["v"]], [0.1, 0.2, 0.0])
     assert x0[F.STATE["bg"]][0] == 1e-3 and x0[F.STATE["ba"]][1] == 0.05
     assert np.allclose(np.diag(P0)[F.STATE["bg"]], 1e-8)
@@ -360,7 +362,10 @@ def test_the_imu_mounting_rotates_the_readings():
     assert np.all(np.abs(f.x[F.STATE["att"]][:2]) < 1e-3)
     with pytest.raises(InputError, match="unit quaternion"):
         F.FilterParams(imu_qw=0.5)
-    log = solero.SensorLog({"imu": {"t": [0.0, 0.01], "gyro": np.zeros((2, 3)), "accel": np.zeros((2, 3))}}, {"body_from_imu": [0.1, 0, 0.2, 0, 0, 0, 1]})
+    log = solero.SensorLog(
+        {"imu": {"t": [0.0, 0.01], "gyro": np.zeros((2, 3)), "accel": np.zeros((2, 3))}},
+        {"body_from_imu": [0.1, 0, 0.2, 0, 0, 0, 1]},
+    )
     d = F.params_for(log).to_dict()
     assert (d["lever_arm_x"], d["lever_arm_z"], d["imu_qz"]) == (0.1, 0.2, 1.0)
 

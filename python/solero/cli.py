@@ -92,20 +92,12 @@ FUSE_SENSORS = ("imu", "inclinometer", "odometry", "gnss")
 def fusion_arguments(log: object, sensors: Sequence[str]) -> tuple[tuple[str, ...], dict]:
     """``solero fuse``'s sensor names as :func:`solero.fusion.run`'s ``sensors`` and keyword arguments.
 
-    The one place that knows how a command-line sensor reaches the filter: ``gnss`` is fused as
-    ``"position"`` with ``fixes=solero.io.gnss_fixes(log)``.
+    The one place that knows how a command-line sensor reaches the filter: every name is one of
+    :data:`solero.fusion.SENSORS` (``gnss`` reads the log's ``gnss`` stream through
+    :func:`solero.io.gnss_fixes`); no extra keyword arguments are needed today.
     """
-    out: list[str] = []
-    kwargs: dict = {}
-    for s in sensors:
-        if s == "gnss":
-            from .io import gnss_fixes
-
-            out.append("position")
-            kwargs["fixes"] = gnss_fixes(log)
-        else:
-            out.append(s)
-    return tuple(out), kwargs
+    del log  # the filter reads what it needs from the log itself
+    return tuple(sensors), {}
 
 
 def _pairs(text: str | None, option: str) -> dict[str, str]:

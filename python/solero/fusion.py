@@ -1,54 +1,81 @@
 """Sensor fusion with an Extended Information Filter (the paper's Sect. 5), computed in the Rust core.
 
 The filter's state (30 values, :data:`STATE`) is the paper's: position, velocity and attitude (Z-Y-X
-Euler angles) of the rover centre O; body angular rates and world accelerations; gyro and
-accelerometer biases; the z-gyro scale error; the odometry scale errors on body x and z; and a clone
-of the pose at the previous camera image, so that a VME motion enters as the relative measurement it
-is. Rates, accelerations, biases and scale errors are first-order Gauss-Markov processes (time
-constant ``*_tau_s``, stationary standard deviation ``*_sigma`` in :class:`FilterParams`).
+Euler angles) of the IMU's point; body angular rates and world accelerations; gyro and accelerometer
+biases; the z-gyro scale error; the odometry scale errors on body x and z; and a clone of the pose
+at the previous camera image, so that a VME motion enters as the relative measurement it is. The
+filter is kept in information form (``Y = P^-1``, ``y = Y x``): every update adds.
+
+How the IMU enters (``gyro_input``, ``accel_input`` in :class:`FilterParams`):
+
+- the gyros drive the attitude (``gyro_input=True``, the default): the rate state is
+  ``gyro - b_g`` at every sample (z divided by ``1 + s_gz``), as a strapdown navigator integrates
+  it. The paper's model, rates as Gauss-Markov states that the gyros measure (``gyro_input=False``),
+  is kept: on real rovers it takes a sustained turn for gyro bias (Katwijk: the z bias ran to
+  -0.058 rad/s and the heading 100 deg away; a perfect 0.1 rad/s turn ended 0.26 deg short).
+- the accelerometers measure a Gauss-Markov acceleration (``accel_input=False``, the default, the
+  paper's): ``R^T (a + g e_z) + b_a``. For a slow ground rover the acceleration is small and fast
+  (``acceleration_sigma`` 0.005 m/s², ``acceleration_tau_s`` 0.3 s) and the speed a random walk
+  (``velocity_noise`` 1.5e-3 m²/s³): the accelerometers' low frequencies are tilt and bias errors
+  and vibration, not accelerations. Where they stand out of their noise (a start, a stop, an edge)
+  the acceleration opens to ``manoeuvre_acceleration_sigma`` for ``manoeuvre_s``. With
+  ``accel_input=True`` they drive the velocity instead.
 
 Sensors (each an additive information contribution):
 
-- IMU: gyros ``w + b_g`` (z with its scale error ``(1 + s_gz) w_z``), accelerometers
-  ``R^T (a + g e_z) + b_a``; white noise ``gyro_sigma``, ``accel_sigma`` per sample. Two updates, so
-  that the accelerometers' gate (``gate_accel``: off by default; 16.27 is the 99.9% point of
-  chi-square with 3 degrees of freedom) can drop outliers without losing the gyros.
+- IMU: readings in the IMU's frame, rotated into the body by the mounting (``imu_qw .. imu_qz``,
+  ``body_from_imu``; :func:`params_for` reads ``log.meta["body_from_imu"]``), with the lever arm
+  ``lever_arm_x/y/z`` (the IMU's position relative to O). White noise ``gyro_sigma``,
+  ``accel_sigma`` per sample; with ``accel_noise_from_window`` the accelerometers' noise is the
+  variance of the last ``still_window_s`` of readings where that is larger (a drive shakes harder
+  than the rest where ``accel_sigma`` is measured).
 - Inclinometer: roll and pitch, ``inclinometer_sigma``.
-- 3D-Odometry: the body-frame velocity of O over one cycle, scaled by ``(1 + s_ox)``, ``(1 + s_oz)`` on
-  x and z, and the yaw rate. Variance ``odometry_sigma² + odometry_accel_gain · |a|`` and
+- 3D-Odometry: the body-frame velocity of O over one cycle, scaled by ``(1 + s_ox)``, ``(1 + s_oz)``
+  on x and z, and the yaw rate. Variance ``odometry_sigma² + odometry_accel_gain · |a|`` and
   ``odometry_yaw_sigma² + odometry_yaw_gain · |w|``: it grows with the acceleration and the angular
-  rate the rover undergoes (the paper's choice, which avoids terrain classification).
+  rate (the paper's choice, which avoids terrain classification).
 - VME: ``body_prev_from_body_curr`` between two images (translation, rotation vector) with VME's
-  covariance; a Mahalanobis gate (``gate_vme``, default the 99.9% point of chi-square with 6 degrees
-  of freedom) rejects what is inconsistent with the other sensors.
-- Position fixes, and any other sensor through the generic update (``z``, ``h(x)``, ``H``, ``R``).
+  covariance; a Mahalanobis gate (``gate_vme``, the 99.9% point of chi-square with 6 dof).
+- Position fixes (``"position"`` with ``fixes=``, or ``"gnss"``: the log's ``gnss`` stream in
+  local ENU through :func:`solero.io.gnss_fixes`), of the antenna at ``antenna_x/y/z`` (body
+  frame, relative to O), and any other sensor through the generic update (``z``, ``h(x)``, ``H``,
+  ``R``).
+- A ground rover's motion constraints: while the still detector (a moving-window test of the
+  gyros' and accelerometers' scatter against ``gyro_sigma`` and ``accel_sigma``, vetoed by
+  odometry that moves) says still, zero-velocity (``zero_velocity_sigma``, gated at ``gate_zero_velocity``)
+  and zero-rate (``zero_rate_sigma``) updates; while it drives without odometry, the non-holonomic
+  constraint (no sideways or vertical motion of O, ``nonholonomic_sigma_y/z``). Their decisions
+  are :attr:`FusionResult.still` and the diagnostics' ``zero_velocity``, ``zero_rate`` and
+  ``nonholonomic`` rows.
+
+A run's start (:func:`run`): from a still start the gyro biases (also as their Gauss-Markov means)
+and roll and pitch come from the data (:func:`static_alignment`, ``static_init=True``); without an
+initial pose the heading comes from the first course over ground of the fixes
+(:func:`heading_from_course`); measurements before the start are skipped and counted. Two clocks
+are aligned with :func:`clock_offset` and :meth:`solero.SensorLog.shift_clock`.
+
+Consistency: the NIS of every sensor is tested in windows of ``monitor_window_s`` against its
+chi-square ``monitor_probability`` interval (:attr:`FusionResult.monitor`,
+:meth:`FusionResult.flagged`); :func:`consistency` does the same for the NEES against a truth. A
+covariance the filter's own arithmetic breaks raises :class:`~solero.errors.NumericalError`.
 
 Time policy: measurements must come in time order; one older than the filter's time is an
-:class:`~solero.errors.InputError`, equal times share a prediction. :func:`run` merges the streams of
-a log by time (stable; at equal times IMU, inclinometer, odometry, position, VME, image).
+:class:`~solero.errors.InputError`, equal times share a prediction, a gap over 1e6 s is refused.
+:func:`run` merges the streams of a log by time (stable; at equal times IMU, inclinometer,
+odometry, position, VME, image).
 
-Defaults of :class:`FilterParams` (SI units), set for the simulated rover (``benches``/notes give
-the runs): rates tau 0.5 s sigma 0.5 rad/s; accelerations 0.05 s, 5 m/s² (nearly white and wide:
-the impacts of sharp edges are decelerations of several m/s² for tens of milliseconds, which a
-narrower process would refuse); gyro biases 1000 s, 0.01 rad/s; accelerometer biases 1000 s,
-0.03 m/s²; gyro scale 1000 s, 0.02; odometry scale 5 s, 0.05; white noise densities position
-1e-6 m²/s, velocity 1e-4 m²/s³, attitude 1e-6 rad²/s; gyro 5e-3 rad/s, accelerometer 2e-2 m/s²
-(per sample: the simulator's IMU at 100 Hz), inclinometer 2e-3 rad; odometry 5e-2 m/s + 0.1
-(m/s)² per m/s², yaw 1.5e-2 rad/s + 5e-2 (rad/s)² per rad/s (3D-Odometry's errors against the
-simulator's truth at 10 Hz: centimetres per second, systematic where a wheel climbs), plus
-``odometry_rate_gain`` (m/s)² per rad/s of angular rate (an extension; 0, off); gravity
-9.81; gates: VME 22.458 (chi-square, 6 dof, 99.9%), none elsewhere. The biases revert to
-``gyro_bias_mean_x/y/z`` and ``accel_bias_mean_x/y/z`` (zero by default; set them to the turn-on
-biases, for example the gyro mean at rest, when those are large: a Gauss-Markov bias about zero
-pulls a real 0.077 rad/s bias towards zero at 8e-5 rad/s per second with tau 1000 s).
+Every parameter of :class:`FilterParams`, its unit and default: ``FilterParams().to_dict()`` and
+the Rust core's ``fusion::params`` and ``fusion::still`` documentation; the defaults are a ground
+rover's with a MEMS IMU (measured on the Katwijk rover). :func:`params_for` a simulator log takes
+the simulated IMU's noise from its meta and :data:`SIMULATED_SOLERO`'s motion.
 
 >>> import numpy as np
 >>> from solero.fusion import RoverFilter, initial_state
 >>> x0, P0 = initial_state()
 >>> f = RoverFilter(0.0, x0, P0)
->>> gyro, accel = f.update_imu(0.01, np.zeros(3), np.array([0.0, 0.0, 9.81]))
->>> bool(accel["accepted"])
-True
+>>> report = f.update_imu(0.01, np.zeros(3), np.array([0.0, 0.0, 9.81]))
+>>> report["gyro"] is None, bool(report["accel"]["accepted"])  # the gyros drove the prediction
+(True, True)
 """
 
 from __future__ import annotations
@@ -104,12 +131,23 @@ TURN_ON_GYRO_BIAS_SIGMA = 0.01
 TURN_ON_ACCEL_BIAS_SIGMA = 0.03
 
 
-#: The simulated SOLERO's motion (``log.meta["source"] == "solero.sim"``): its speed controller
-#: starts at 1.3 m/s² within a tenth of a second and its wheels hit sharp edges, accelerations that
-#: a ground rover's smooth default (0.03 m/s², tau 1 s) would refuse for the first sample of every
-#: manoeuvre; nearly white and wide instead, with the speed's wander small (what the earlier sessions
-#: tuned on the sharp edges: the accelerometers' 0.02 m/s² noise in the simulator is their only error).
-SIMULATED_SOLERO = {"acceleration_tau_s": 0.05, "acceleration_sigma": 5.0, "velocity_noise": 1e-4}
+#: The simulated SOLERO (``log.meta["source"] == "solero.sim"``): the paper's rate state, which
+#: blends the gyros with 3D-Odometry's yaw rate (as good as the simulated gyro's, whose turn-on bias
+#: of up to 0.003 rad/s no still start measures: with the gyros as the input the heading drifted
+#: 1 deg in 18 s on a straight run that odometry kept to 0.01 deg, and a 0.02 rad/s bias step
+#: turned it 9 deg); its speed controller starts at 1.3 m/s² within a tenth of a second and its
+#: wheels hit sharp edges, so the acceleration is nearly white and wide; the biases' spread as its
+#: IMU's (the values the earlier sessions tuned on the simulator's sharp edges).
+SIMULATED_SOLERO = {
+    "gyro_input": False,
+    "rate_tau_s": 0.5,
+    "rate_sigma": 0.5,
+    "acceleration_tau_s": 0.05,
+    "acceleration_sigma": 5.0,
+    "gyro_bias_sigma": 0.01,
+    "accel_bias_sigma": 0.03,
+    "velocity_noise": 1e-4,
+}
 
 
 def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -> _core.FilterParams:
@@ -338,7 +376,9 @@ class FusionResult:
         table = self.monitor
         if side is not None and table:
             table = dict(table)
-            table["flagged"] = table["statistic"] > table["upper"] if side == "high" else table["statistic"] < table["lower"]
+            table["flagged"] = (
+                table["statistic"] > table["upper"] if side == "high" else table["statistic"] < table["lower"]
+            )
         return _merge_flagged(table, sensor)
 
 
@@ -553,6 +593,8 @@ def run(
         align_to_imu: apply every other sensor's measurement at the latest IMU time at or before it
             (at most one IMU period late), so that the filter predicts only from IMU sample to IMU
             sample. Off by default (measured on the simulated sharp edges: the goal error grows).
+        (a ``commands`` stream with ``speed`` m/s, and ``curvature`` 1/m, tells the still detector
+        when the rover was told to move: it is not still then, whatever its IMU says.)
         skip_frozen_encoders: leave out the odometry measurements over encoder samples that
             :func:`solero.odometry.frozen_encoders` flags (needs the log's ``encoders`` and
             ``commands``; their times are in :attr:`FusionResult.odometry_frozen`).
@@ -661,6 +703,14 @@ def run(
         P0 = p_default if P0 is None else P0
     f = RoverFilter(float(t0), np.asarray(x0, dtype=float), np.asarray(P0, dtype=float), params)
     c = np.ascontiguousarray
+    commands = {}
+    if log is not None and "commands" in log and "speed" in log.commands:
+        cmd = log.commands
+        speed = float_array(cmd.speed, "log.commands.speed", (len(cmd.t),))
+        curvature = (
+            float_array(cmd.curvature, "log.commands.curvature", (len(cmd.t),)) if "curvature" in cmd else 0 * speed
+        )
+        commands = {"cmd_t": c(cmd.t, dtype=float), "cmd": c(np.column_stack([speed, speed * curvature]))}
     out = _core.fusion_run(
         f,
         c(imu_t, dtype=float),
@@ -681,6 +731,7 @@ def run(
         bool(skip_before_t0),
         float(monitor_window_s),
         float(monitor_probability),
+        **commands,
     )
     x = out["x"]
     traj = Trajectory(out["t"], imu_point_to_o(x, params), name="fusion (" + "+".join(sensors) + ")")
@@ -784,6 +835,21 @@ def clock_offset(
     return _core.clock_offset(t, psi, chords, float(search[0]), float(search[1]), float(step))
 
 
+def _first_motion(log: SensorLog | None, odometry: Trajectory | None, params: _core.FilterParams) -> float:
+    """The first time the log's commands or its odometry say the rover moves (inf if neither)."""
+    d = params.to_dict()
+    t = np.inf
+    if log is not None and "commands" in log and "speed" in log.commands:
+        moving = np.abs(np.asarray(log.commands.speed, dtype=float)) > d["still_odometry_speed"]
+        if moving.any():
+            t = min(t, float(log.commands.t[np.argmax(moving)]))
+    if odometry is not None and len(odometry) > 1:
+        moved = np.linalg.norm(odometry.positions - odometry.positions[0], axis=1) > 0.005
+        if moved.any():
+            t = min(t, float(odometry.t[np.argmax(moved)]))
+    return t
+
+
 def _start(
     log: SensorLog | None,
     params: _core.FilterParams,
@@ -811,8 +877,12 @@ def _start(
     kw: dict = {}
     use = imu_t >= t0
     al = None
-    if static_init and use.sum() > 1:
-        al = static_alignment(imu_t[use], imu[use, :3], imu[use, 3:], params)
+    # the still start ends where the rover is told to move or its odometry moves (the alignment's
+    # test of the IMU's means cannot tell rest from driving at a constant speed)
+    t_move = _first_motion(log, odometry, params)
+    prefix = use & (imu_t < t_move)
+    if static_init and prefix.sum() > 1:
+        al = static_alignment(imu_t[prefix], imu[prefix, :3], imu[prefix, 3:], params)
     if al is not None:
         b = al["gyro_bias"]
         params = _with(params, gyro_bias_mean_x=b[0], gyro_bias_mean_y=b[1], gyro_bias_mean_z=b[2])

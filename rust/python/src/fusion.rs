@@ -736,7 +736,7 @@ fn times(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
 /// detector's still intervals, the count of measurements before `t0` left out, and the NIS
 /// monitor's windows (`monitor_window_s`, two-sided `monitor_probability`).
 #[pyfunction]
-#[pyo3(signature = (filter, imu_t, imu, incl_t, incl, odo_t, odo, image_t, vme_t0, vme_t1, vme, vme_cov, pos_t, pos, pos_cov, output_every=1, skip_before_t0=true, monitor_window_s=10.0, monitor_probability=0.99))]
+#[pyo3(signature = (filter, imu_t, imu, incl_t, incl, odo_t, odo, image_t, vme_t0, vme_t1, vme, vme_cov, pos_t, pos, pos_cov, output_every=1, skip_before_t0=true, monitor_window_s=10.0, monitor_probability=0.99, cmd_t=None, cmd=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn fusion_run<'py>(
     py: Python<'py>,
@@ -759,8 +759,24 @@ pub fn fusion_run<'py>(
     skip_before_t0: bool,
     monitor_window_s: f64,
     monitor_probability: f64,
+    cmd_t: Option<&Bound<'py, PyAny>>,
+    cmd: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_monitor(py, monitor_window_s, monitor_probability)?;
+    let commands = match (cmd_t, cmd) {
+        (Some(ct), Some(c)) => {
+            let rows = rows::<2>(c, "cmd")?;
+            let t = times(ct, "cmd_t", rows.len())?;
+            t.into_iter().zip(rows).collect::<Vec<_>>()
+        }
+        (None, None) => Vec::new(),
+        _ => {
+            return Err(input_error(
+                py,
+                "cmd_t, cmd: expected both (the commands' times and their (speed, yaw rate) rows) or neither".into(),
+            ))
+        }
+    };
     if output_every == 0 {
         return Err(input_error(
             py,
@@ -827,6 +843,13 @@ pub fn fusion_run<'py>(
     }
     for t in &image_t {
         events.push(Event::Image { t: *t });
+    }
+    for (t, r) in &commands {
+        events.push(Event::Command {
+            t: *t,
+            speed: r[0],
+            yaw_rate: r[1],
+        });
     }
     for k in 0..vme.len() {
         if vme_t1[k] <= vme_t0[k] {

@@ -477,6 +477,16 @@ impl RoverFilter {
         self.apply(t, &sensors::Odometry(&params), &z, self.gates.odometry)
     }
 
+    /// A motion command at `t` (speed m/s, turn rate rad/s): a rover told to move faster than the
+    /// still detector's odometry thresholds is not still, whatever its IMU says (a simulated rover
+    /// drives without vibration). No prediction, no update.
+    pub fn command(&mut self, t: f64, speed: f64, yaw_rate: f64) -> Result<(), FusionError> {
+        check_finite("command", &[t, speed, yaw_rate])?;
+        self.detector
+            .odometry(&self.constraints, t, speed.abs(), yaw_rate);
+        Ok(())
+    }
+
     /// Marks a camera image at time `t`: the pose at `t` becomes the clone the next VME motion
     /// refers to (after all updates at `t`).
     pub fn mark_image(&mut self, t: f64) -> Result<(), FusionError> {
@@ -568,6 +578,12 @@ impl RoverFilter {
 /// One event of a batch run.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
+    /// A motion command (see [`RoverFilter::command`]).
+    Command {
+        t: f64,
+        speed: f64,
+        yaw_rate: f64,
+    },
     Imu {
         t: f64,
         gyro: [f64; 3],
@@ -604,6 +620,7 @@ pub enum Event {
 /// The order of sensors at equal times.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum EventKind {
+    Command,
     Imu,
     Inclinometer,
     Odometry,
@@ -616,6 +633,7 @@ impl Event {
     pub fn time(&self) -> f64 {
         match self {
             Event::Imu { t, .. }
+            | Event::Command { t, .. }
             | Event::Inclinometer { t, .. }
             | Event::Odometry { t, .. }
             | Event::Image { t }
@@ -626,6 +644,7 @@ impl Event {
     pub fn kind(&self) -> EventKind {
         match self {
             Event::Imu { .. } => EventKind::Imu,
+            Event::Command { .. } => EventKind::Command,
             Event::Inclinometer { .. } => EventKind::Inclinometer,
             Event::Odometry { .. } => EventKind::Odometry,
             Event::Image { .. } => EventKind::Image,
@@ -723,6 +742,10 @@ pub fn run(
             });
         }
         let result = match e {
+            Event::Command { t, speed, yaw_rate } => {
+                filter.command(*t, *speed, *yaw_rate)?;
+                None
+            }
             Event::Imu { t, gyro, accel } => {
                 let rep = filter.update_imu(*t, *gyro, *accel)?;
                 let parts = [(Sensor::Gyro, rep.gyro), (Sensor::Accel, rep.accel)];
