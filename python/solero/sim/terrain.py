@@ -19,7 +19,12 @@ import numpy as np
 from .._validate import float_array
 from ..errors import InputError
 
-__all__ = ["Box", "Heightfield", "Patch", "Terrain"]
+__all__ = ["DIP_TRAVEL_M", "Box", "Heightfield", "Patch", "Terrain"]
+
+#: The deepest dip :meth:`Terrain.random` digs (m): under the 0.067 m that the front fork lets its
+#: wheel drop below the nominal pose (its lower stop, models/solero.xml), the least downward travel
+#: of any wheel relative to the others.
+DIP_TRAVEL_M = 0.06
 
 
 def _friction(value: object, name: str) -> float:
@@ -325,6 +330,166 @@ class Terrain:
         t = cls.heightfield(z, size, friction, texture_seed=seed)
         t.description.update(
             {"kind": "rocks", "seed": seed, "rock_density": rock_density, "rock_height": rock_height, "cell": cell}
+        )
+        return t
+
+    @classmethod
+    def random(
+        cls,
+        seed: int,
+        *,
+        size: float = 8.0,
+        roughness: float = 0.006,
+        hills: float = 0.03,
+        slope: float = 0.2,
+        ridges: int = 2,
+        ridge_height: float = 0.05,
+        pits: int = 3,
+        pit_depth: float = 0.04,
+        corridor: tuple[float, float, float] = (1.0, 3.5, 1.0),
+        cell: float = 0.03,
+        friction: float = 0.8,
+        flat_start: float = 0.5,
+    ) -> Terrain:
+        """A seeded random 3D surface for tests on ground no experiment was tuned on.
+
+        The surface is the sum of five parts, each drawn from ``seed`` (the same arguments give the
+        same array, bit for bit):
+
+        - a **slope**: a ramp up or down (sign drawn) of gradient ``slope * U(0.5, 1)`` (rise over
+          run) between two straight creases across the path (direction within ±60° of x), the slope
+          discontinuities the paper's standard method mis-integrates; before the ramp the ground
+          is level, after it a plateau;
+        - **hills**: band-limited noise of standard deviation ``hills`` (m) at a 1.2 m wavelength (as
+          :meth:`hills`);
+        - **roughness**: noise of standard deviation ``roughness`` (m) correlated over about 4 cm (the
+          hills' noise filtered at a 0.25 m wavelength: a Gaussian kernel of 4 cm standard deviation);
+        - ``ridges`` **ridges**: raised-cosine bars ``ridge_height * U(0.5, 1)`` high, 0.2-0.5 m wide,
+          1-2 m long, laid across the path (within ±45° of y) with tapered ends;
+        - ``pits`` **pits**: smooth bowls ``pit_depth * U(0.5, 1)`` deep, 0.15-0.35 m in radius.
+
+        Ridges, pits and the ramp's first crease lie in ``corridor = (x0, x1, width)``: centres with
+        x in [x0, x1] and |y| <= width / 2, along the +x axis from the start where the experiments
+        drive; within ``flat_start`` (m) of the origin the ground is level (the start pose).
+
+        Dips within the chassis' travel, by construction: a pit is at most ``pit_depth`` deep, and
+        ``pit_depth`` may not exceed :data:`DIP_TRAVEL_M` (0.06 m, under the fork's 0.067 m downward
+        travel below the nominal pose, the smallest wheel drop the suspension allows); the bowls'
+        floors curve less than the wheel (curvature ``4 depth / radius^2`` <= 1 / 0.058 m at the
+        limits), so a wheel reaches the bottom of every pit. ``description["features"]`` lists every
+        ridge and pit drawn (centre, size, depth) and ``description["max_dip"]`` the deepest pit.
+
+        Args:
+            seed: random seed (an integer >= 0).
+            size: side of the square surface, centred on the origin, metres.
+            roughness, hills, ridge_height, pit_depth: metres (>= 0; 0 leaves the part out).
+            slope: largest ramp gradient, rise over run (>= 0, at most 0.5).
+            ridges, pits: how many of each (integers >= 0).
+            corridor: where ridges, pits and the ramp are placed (see above), metres.
+            cell: heightfield cell size, metres.
+
+        Raises:
+            InputError: a negative or non-integer seed or count, a negative size, a slope beyond
+                0.5, a pit deeper than :data:`DIP_TRAVEL_M`, or a corridor off the surface.
+        """
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError(f"seed: expected an integer >= 0, got {seed!r}")
+        for name, n in (("ridges", ridges), ("pits", pits)):
+            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 100:
+                raise InputError(f"{name}: expected an integer count in 0..100, got {n!r}")
+        amps = {
+            "roughness": roughness,
+            "hills": hills,
+            "slope": slope,
+            "ridge_height": ridge_height,
+            "pit_depth": pit_depth,
+        }
+        for name, v in amps.items():
+            if not (
+                isinstance(v, (int, float, np.floating)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+            ):
+                raise InputError(f"{name}: expected a finite number >= 0, got {v!r}")
+        if slope > 0.5:
+            raise InputError(f"slope: expected a gradient (rise over run) in [0, 0.5], got {slope!r}")
+        if pit_depth > DIP_TRAVEL_M:
+            raise InputError(
+                f"pit_depth: expected at most {DIP_TRAVEL_M} m (within the chassis' travel: the fork lets the front "
+                f"wheel drop 0.067 m below its nominal pose), got {pit_depth!r}"
+            )
+        size = _positive(size, "size")
+        cell = _positive(cell, "cell")
+        cx0, cx1, cw = (float(v) for v in float_array(corridor, "corridor", (3,)))
+        if not (cx1 >= cx0 and cw >= 0 and max(abs(cx0), abs(cx1)) < size / 2 and cw / 2 < size / 2):
+            raise InputError(
+                f"corridor: expected (x0, x1, width) with x0 <= x1, width >= 0, inside the {size:g} m surface, got {corridor!r}"
+            )
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5EED]))
+        n = round(size / cell) + 1
+        c = np.linspace(-size / 2, size / 2, n)
+        xx, yy = np.meshgrid(c, c)  # rows along y, columns along x
+        z = np.zeros((n, n))
+        features: list[dict] = []
+        # slope: a ramp between two creases square to a direction within ±60° of x
+        theta = rng.uniform(-math.pi / 3, math.pi / 3)
+        grade = slope * rng.uniform(0.5, 1.0) * rng.choice([-1.0, 1.0])
+        s0 = rng.uniform(cx0, max(cx0, 0.5 * (cx0 + cx1)))
+        run = rng.uniform(0.5, 1.2)
+        s = xx * math.cos(theta) + yy * math.sin(theta)
+        z += grade * np.clip(s - s0, 0.0, run)
+        features.append({"kind": "ramp", "direction": theta, "gradient": grade, "start": s0, "run": run})
+        # hills and roughness (the two noises use streams of their own: changing one leaves the other)
+        hill_seed, rough_seed = (int(v) for v in rng.integers(0, 2**31, 2))
+        if hills > 0:
+            z += hills * _smooth_noise(hill_seed, size, cell, 1.2)[:n, :n]
+        if roughness > 0:
+            z += roughness * _smooth_noise(rough_seed, size, cell, 0.25)[:n, :n]
+        for _ in range(int(ridges)):
+            x0, y0 = rng.uniform(cx0, cx1), rng.uniform(-cw / 2, cw / 2)
+            phi = math.pi / 2 + rng.uniform(-math.pi / 4, math.pi / 4)  # the ridge's long axis, near y
+            h = ridge_height * rng.uniform(0.5, 1.0)
+            half_w = rng.uniform(0.10, 0.25)
+            half_l = rng.uniform(0.5, 1.0)
+            along = (xx - x0) * math.cos(phi) + (yy - y0) * math.sin(phi)
+            across = -(xx - x0) * math.sin(phi) + (yy - y0) * math.cos(phi)
+            prof = np.where(np.abs(across) < half_w, 0.5 * (1 + np.cos(math.pi * across / half_w)), 0.0)
+            taper = np.clip((half_l - np.abs(along)) / 0.2, 0.0, 1.0)  # 0.2 m ramps at the ends
+            z += h * prof * taper * taper * (3 - 2 * taper)
+            features.append(
+                {
+                    "kind": "ridge",
+                    "centre": [x0, y0],
+                    "axis": phi,
+                    "height": h,
+                    "width": 2 * half_w,
+                    "length": 2 * half_l,
+                }
+            )
+        for _ in range(int(pits)):
+            x0, y0 = rng.uniform(cx0, cx1), rng.uniform(-cw / 2, cw / 2)
+            depth = pit_depth * rng.uniform(0.5, 1.0)
+            radius = rng.uniform(0.15, 0.35)
+            d2 = ((xx - x0) ** 2 + (yy - y0) ** 2) / radius**2
+            z -= depth * np.clip(1 - d2, 0.0, None) ** 2
+            features.append({"kind": "pit", "centre": [x0, y0], "depth": depth, "radius": radius})
+        z = _flatten_start(z, size, cell, flat_start) if flat_start > 0 else z
+        z -= z[n // 2, n // 2]  # the start at z = 0
+        t = cls.heightfield(z, size, friction, texture_seed=int(seed))
+        t.description.update(
+            {
+                "kind": "random",
+                "seed": int(seed),
+                "roughness": float(roughness),
+                "hills": float(hills),
+                "slope": float(slope),
+                "ridges": int(ridges),
+                "ridge_height": float(ridge_height),
+                "pits": int(pits),
+                "pit_depth": float(pit_depth),
+                "corridor": [cx0, cx1, cw],
+                "cell": cell,
+                "features": features,
+                "max_dip": max((f["depth"] for f in features if f["kind"] == "pit"), default=0.0),
+            }
         )
         return t
 
