@@ -204,7 +204,8 @@ RUN_OUT_M = 0.7  # how far past the end of the measured run the path goes (twice
 
 def drive_straight(rover: Rover, distance_m: float, speed: float = 0.1, timeout: float | None = None) -> SensorLog:
     """Drives ``rover`` along the world x axis until its centre has passed ``x = distance_m`` (or
-    ``timeout`` s) and returns the log (``meta["completed"]``: the distance was reached).
+    ``timeout`` s) and returns the log (``meta["completed"]``: the distance was reached;
+    ``meta["outcome"]``: ``"reached"``, ``"timeout"`` or the rover's halt, e.g. ``"stalled"``).
 
     The path follower aims at a point :data:`RUN_OUT_M` beyond the end, so the run ends at cruise
     speed on the straight line. Aimed at the end itself (``Rover.drive``), pure pursuit homes onto
@@ -223,8 +224,10 @@ def drive_straight(rover: Rover, distance_m: float, speed: float = 0.1, timeout:
             break
         v, k, _ = follower.command(x, y, yaw)
         rover.step(v, k)
+        if rover.halted is not None:  # stalled, off the terrain or tipped over: the log says which
+            break
     reason = f"passed x = {distance_m:g} m" if reached else f"timeout after {limit:.1f} s"
-    return rover.log(completed=reached, reason=reason)
+    return rover.log(completed=reached, reason=reason, outcome="reached" if reached else "timeout")
 
 
 SLIP_BIN_M = 0.01  # distance bin of the slip-over-distance curve (Fig. 7's axis)

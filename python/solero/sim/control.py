@@ -132,6 +132,13 @@ def pi_torque(
 class PurePursuit:
     """Follows a polyline of waypoints (world x, y) with pure-pursuit steering.
 
+    The follower aims at one waypoint at a time, the end of the leg it is on. A waypoint is
+    *reached* when it comes within the look-ahead, or when the rover has passed it (crossed the
+    line through it square to its leg); the follower then aims at the next one and never turns
+    back to a reached waypoint. So no leg is skipped (a waypoint counts only once the rover is
+    near it or beyond it) and no waypoint is circled (one that the turning circle cannot reach is
+    passed, and left behind).
+
     Args:
         waypoints: ``(K, 2)`` world positions, metres; the path starts at the rover's start.
         speed: cruise speed of O, m/s (the paper: under 0.2 m/s in rough terrain).
@@ -157,25 +164,39 @@ class PurePursuit:
         self.lookahead = float(lookahead)
         self.max_curvature = float(max_curvature)
         self.goal_tolerance = float(goal_tolerance)
-        self._segment = 0
+        self._next = 0  # the waypoint aimed at: the end of the current leg
+        self._start: np.ndarray | None = None  # where the first leg begins (the first pose seen)
         self._closest = math.inf
 
     @property
     def segment(self) -> int:
-        """Index of the waypoint the follower has advanced to (it moves on once a waypoint is
-        within the look-ahead)."""
-        return self._segment
+        """Index of the waypoint aimed at (the end of the leg being followed)."""
+        return self._next
+
+    def _passed(self, k: int, x: float, y: float) -> bool:
+        """Whether the rover at (x, y) is beyond waypoint ``k``, along its leg."""
+        wp = self.waypoints
+        before = wp[k - 1] if k > 0 else self._start
+        leg = wp[k] - before
+        return float(leg @ leg) > 1e-12 and float((np.array([x, y]) - wp[k]) @ leg) > 0.0
 
     def command(self, x: float, y: float, yaw: float) -> tuple[float, float, bool]:
         """``(speed, curvature, done)`` for the rover at world ``(x, y)`` heading ``yaw``."""
         wp = self.waypoints
+        if self._start is None:
+            self._start = np.array([x, y], dtype=float)
         goal = wp[-1]
         dist_goal = math.hypot(goal[0] - x, goal[1] - y)
         last = len(wp) - 1
+        # Reach the waypoints before the goal: within the look-ahead, or passed along their leg.
+        while self._next < last and (
+            math.hypot(wp[self._next][0] - x, wp[self._next][1] - y) < self.lookahead or self._passed(self._next, x, y)
+        ):
+            self._next += 1
         # Past the goal along the last segment's direction also ends the run.
         if last >= 1:
             d = wp[last] - wp[last - 1]
-            passed = np.dot([x - goal[0], y - goal[1]], d) > 0 and self._segment >= last - 1 and dist_goal < 0.3
+            passed = np.dot([x - goal[0], y - goal[1]], d) > 0 and self._next >= last and dist_goal < 0.3
         else:
             passed = False
         # Close to the goal and no longer getting closer (it lies inside the turning circle) ends it too.
@@ -183,16 +204,15 @@ class PurePursuit:
         self._closest = min(self._closest, dist_goal)
         if dist_goal < self.goal_tolerance or passed or receding:
             return 0.0, 0.0, True
-        # Advance along the polyline to the first point a lookahead away.
-        target = goal
-        for k in range(self._segment, len(wp)):
-            if math.hypot(wp[k][0] - x, wp[k][1] - y) >= self.lookahead:
-                target = wp[k]
-                break
-            self._segment = min(k, last)
+        target = wp[self._next]
         dx, dy = target[0] - x, target[1] - y
         alpha = math.atan2(dy, dx) - yaw
         ld = max(math.hypot(dx, dy), 1e-6)
-        curvature = float(np.clip(2 * math.sin(alpha) / ld, -self.max_curvature, self.max_curvature))
+        if math.cos(alpha) < 0:
+            # the target is behind (a sharp corner): the tightest turn towards it. Pure pursuit's
+            # 2 sin(a) / d shrinks as a nears 180° and would swing the rover round a wide circle.
+            curvature = math.copysign(self.max_curvature, math.sin(alpha))
+        else:
+            curvature = float(np.clip(2 * math.sin(alpha) / ld, -self.max_curvature, self.max_curvature))
         speed = self.speed * min(1.0, dist_goal / 0.1 + 0.3)
         return speed, curvature, False

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -44,7 +45,7 @@ from .render import StereoRenderer
 from .sensors import ImuErrors, SensorNoise, quantise
 from .terrain import Terrain
 
-__all__ = ["Rates", "Rover", "SimulationError"]
+__all__ = ["OUTCOMES", "STALL_MOTION_M", "STALL_WINDOW_S", "TIP_LIMIT_RAD", "Rates", "Rover", "SimulationError"]
 
 
 def _exp_so3(v: np.ndarray) -> np.ndarray:
@@ -66,6 +67,30 @@ def _log_so3(r: np.ndarray) -> np.ndarray:
 
 class SimulationError(SoleroError, RuntimeError):
     """The simulation cannot go on: the physics diverged or the controller returned garbage."""
+
+
+#: How a run ended (``log.meta["outcome"]``). The last three are halts: the simulator stops the run
+#: itself, whoever drives it (:meth:`Rover.drive`, :meth:`Rover.run` or a loop of :meth:`Rover.step`).
+OUTCOMES: tuple[str, ...] = (
+    "reached",  # the goal of the run was reached (completed)
+    "ran",  # a command stream ran for its duration, or the caller's own loop ended (completed)
+    "timeout",  # the time limit came first
+    "missed_goal",  # the path follower passed the goal without reaching it
+    "stalled",  # halt: driving was commanded but the rover did not move (STALL_WINDOW_S, STALL_MOTION_M)
+    "left_terrain",  # halt: a wheel centre left the terrain's extent, or the rover fell below it
+    "tipped_over",  # halt: roll or pitch beyond TIP_LIMIT_RAD
+)
+#: Roll or pitch (Z-Y-X, rad) past which the rover has tipped over: 1.0 rad (57°) is beyond its
+#: static stability (sideways atan(0.182 / 0.153) = 50° for the bogie wheels' half track over the
+#: centre of mass height, models/solero.xml) and far beyond the 20-35° of pitch met climbing steps.
+TIP_LIMIT_RAD = 1.0
+#: A run stalls when, with a speed commanded throughout, neither O nor any wheel centre has moved
+#: STALL_MOTION_M over the last STALL_WINDOW_S (net displacement: rocking in place is a stall; a
+#: front wheel creeping up a step face is not).
+STALL_WINDOW_S = 10.0
+STALL_MOTION_M = 0.02
+#: How far below the terrain's lowest point O may be before the rover has fallen off it, m.
+FALL_DEPTH_M = 0.3
 
 
 @dataclass(frozen=True)
@@ -317,6 +342,7 @@ class Rover:
         self._geom_to_wheel = {int(g): i for i, g in enumerate(self._wheel_geoms)}
         self._vel6 = np.zeros(6)
         self._imu_site = ident(mujoco.mjtObj.mjOBJ_SITE, "imu")
+        self._centre_sites = np.array([ident(mujoco.mjtObj.mjOBJ_SITE, f"wheel_centre_{w}") for w in WHEEL_NAMES])
 
     def reset(self) -> None:
         """Put the rover at its start pose, let it settle for 1 s (brakes on), and clear the log."""
@@ -371,6 +397,8 @@ class Rover:
         self._tick = 0
         self._last_enc: np.ndarray | None = None
         self._command = (0.0, 0.0)
+        self._halt: tuple[str, str] | None = None
+        self._motion: deque[tuple[float, np.ndarray]] = deque()
         self._calibration = self._renderer.calibration(d, self._chassis) if self._renderer else None
 
     # ---------------------------------------------------------------------------------- sensing
@@ -569,7 +597,49 @@ class Rover:
                 self._sample_stereo()
             self._tick += base
         assert u is not None
+        if self._halt is None:
+            self._halt = self._watch()
         return u
+
+    @property
+    def halted(self) -> tuple[str, str] | None:
+        """``(outcome, reason)`` once the run has halted (stalled, left its terrain or tipped over;
+        see :data:`OUTCOMES`), else None. A halted run's log says so, whoever drove it."""
+        return self._halt
+
+    def _watch(self) -> tuple[str, str] | None:
+        """The halts, checked after every control cycle."""
+        d, t = self.data, self._now()
+        centres = d.site_xpos[self._centre_sites]
+        for w, (x, y, _) in zip(WHEEL_NAMES, centres, strict=True):
+            if not self.terrain.contains(float(x), float(y)):
+                return "left_terrain", f"the {w} wheel left the terrain at ({x:.2f}, {y:.2f}) m, t = {t:.2f} s"
+        o = d.xpos[self._chassis]
+        floor = float(self.terrain.height.z.min()) if self.terrain.height is not None else 0.0
+        if o[2] < floor - FALL_DEPTH_M:
+            return "left_terrain", f"the rover fell below its terrain (z = {o[2]:.2f} m) at t = {t:.2f} s"
+        roll, pitch = _core.euler_zyx_from_quat(d.xquat[self._chassis][None, :])[0][:2]
+        if max(abs(roll), abs(pitch)) > TIP_LIMIT_RAD:
+            return "tipped_over", (
+                f"tipped over at t = {t:.2f} s: roll {math.degrees(roll):.0f}°, pitch {math.degrees(pitch):.0f}° "
+                f"(limit {math.degrees(TIP_LIMIT_RAD):.0f}°)"
+            )
+        if abs(self._command[0]) < 1e-6:
+            self._motion.clear()  # standing still on purpose is no stall
+            return None
+        points = np.vstack([o, centres])
+        self._motion.append((t, points.copy()))
+        while len(self._motion) > 1 and t - self._motion[1][0] >= STALL_WINDOW_S:
+            self._motion.popleft()
+        t0, p0 = self._motion[0]
+        if t - t0 >= STALL_WINDOW_S:
+            moved = float(np.max(np.linalg.norm(points - p0, axis=1)))
+            if moved < STALL_MOTION_M:
+                return "stalled", (
+                    f"stalled at ({o[0]:.2f}, {o[1]:.2f}) m, t = {t:.2f} s: nothing moved {STALL_MOTION_M * 100:.0f} cm "
+                    f"in {STALL_WINDOW_S:g} s (at most {moved * 1000:.0f} mm)"
+                )
+        return None
 
     def true_pose(self) -> tuple[float, float, float]:
         """The true (x, y, yaw) of O (for navigation only; estimators must not use it)."""
@@ -587,10 +657,17 @@ class Rover:
         timeout: float | None = None,
         progress: bool = False,
         run_out: float = 0.0,
+        goal_tolerance: float = 0.1,
     ) -> SensorLog:
         """Drive through ``waypoints`` (``(K, 2)`` world x, y in metres) at ``speed`` (m/s) and return
-        the log. The run ends at the last waypoint, or at ``timeout`` seconds (default: twice the
-        path length over the speed, plus 20 s); ``log.meta["completed"]`` says which.
+        the log. The path follower (:class:`~solero.sim.PurePursuit`) takes the legs in turn.
+
+        The run ends with ``log.meta["outcome"]`` (:data:`OUTCOMES`), ``meta["completed"]`` (True
+        only for ``"reached"``), ``meta["reason"]`` in words and ``meta["goal_distance_m"]``:
+        ``"reached"`` the last waypoint, ending within ``goal_tolerance`` (m) of it; ``"missed_goal"``
+        (the follower ended farther away); ``"timeout"`` after ``timeout`` seconds (default: twice
+        the path length over the speed, plus 20 s); or a halt: ``"stalled"``, ``"left_terrain"``,
+        ``"tipped_over"`` (:attr:`halted`). A run that did not reach its goal is never completed.
 
         ``run_out`` (m): the path follower aims that far past the last waypoint, along the last leg,
         and the run ends as the rover passes the last waypoint (crosses the line through it square
@@ -600,7 +677,8 @@ class Rover:
         at the curvature limit over the last 0.3 m.
 
         Raises:
-            InputError: waypoints that are not finite ``(K, 2)``, or off the terrain; a negative run-out.
+            InputError: waypoints that are not finite ``(K, 2)``, or off the terrain; a negative run-out
+                or a goal tolerance that is not a distance > 0.
             SimulationError: the physics diverged or the controller returned NaN.
         """
         wp = float_array(waypoints, "waypoints", (None, 2), min_rows=1)
@@ -614,6 +692,13 @@ class Rover:
             and run_out >= 0
         ):
             raise InputError(f"run_out: expected a distance >= 0 m, got {run_out!r}")
+        if not (
+            isinstance(goal_tolerance, numbers.Real)
+            and not isinstance(goal_tolerance, bool)
+            and math.isfinite(goal_tolerance)
+            and goal_tolerance > 0
+        ):
+            raise InputError(f"goal_tolerance: expected a distance > 0 m, got {goal_tolerance!r}")
         x0, y0, _ = self.true_pose()
         goal, leg = wp[-1], None
         if run_out > 0:
@@ -635,25 +720,37 @@ class Rover:
             from tqdm import tqdm
 
             bar = tqdm(total=round(limit, 1), unit="s", desc="simulating")
-        done = False
-        while self._now() + period < limit:
+        outcome = "timeout"
+        while self._now() + period < limit and self._halt is None:
             x, y, yaw = self.true_pose()
-            if leg is not None and follower.segment >= len(wp) - 1:
-                # on the last leg: passing the line through the goal square to it ends the run
+            if leg is not None and follower.segment >= len(wp):
+                # the goal reached (the follower aims at the run-out point): passing the line
+                # through the goal square to the last leg ends the run
                 offset = np.array([x, y]) - goal
                 if float(offset @ leg) >= 0:
-                    done = True
+                    outcome = "reached"
                     break
             v, k, finished = follower.command(x, y, yaw)
             if finished:  # the goal (or, with a run-out, the point past it: the goal was missed)
-                done = leg is None
+                outcome = "reached" if leg is None else "missed_goal"
                 break
             self.step(v, k)
             if bar is not None:
                 bar.update(period)
         if bar is not None:
             bar.close()
-        return self.log(completed=done, reason="reached the last waypoint" if done else f"timeout after {limit:.1f} s")
+        x, y, _ = self.true_pose()
+        miss = math.hypot(x - goal[0], y - goal[1])
+        if outcome == "reached" and miss > goal_tolerance:
+            outcome = "missed_goal"
+        reason = {
+            "reached": f"reached the last waypoint ({miss * 100:.1f} cm from it)",
+            "missed_goal": f"missed the last waypoint: ended {miss * 100:.1f} cm from it (tolerance {goal_tolerance * 100:g} cm)",
+            "timeout": f"timeout after {limit:.1f} s, {miss * 100:.1f} cm from the last waypoint",
+        }[outcome]
+        log = self.log(completed=outcome == "reached", reason=reason, outcome=outcome)
+        log.meta["goal_distance_m"] = miss
+        return log
 
     def run(
         self, duration: float, command: Callable[[float], tuple[float, float]] | Sequence[float] = (0.1, 0.0)
@@ -667,10 +764,24 @@ class Rover:
         while self._now() + period < duration - 1e-9:
             v, k = fn(max(self._now() + self.dt, 0.0))
             self.step(v, k)
-        return self.log(completed=True, reason=f"ran for {duration:g} s")
+            if self._halt is not None:
+                break
+        return self.log(completed=True, reason=f"ran for {duration:g} s", outcome="ran")
 
-    def log(self, *, completed: bool = True, reason: str = "") -> SensorLog:
-        """Everything recorded since the last :meth:`reset`, as a :class:`~solero.SensorLog`."""
+    def log(self, *, completed: bool = True, reason: str = "", outcome: str | None = None) -> SensorLog:
+        """Everything recorded since the last :meth:`reset`, as a :class:`~solero.SensorLog`.
+
+        ``meta["outcome"]`` (one of :data:`OUTCOMES`; default ``"ran"`` when ``completed``, else
+        ``"timeout"``), ``meta["completed"]`` and ``meta["reason"]`` say how the run ended. Once the
+        run has halted (:attr:`halted`: stalled, left its terrain, tipped over) the halt overrides
+        what the caller says: the log is not completed and its reason is the halt's."""
+        if outcome is None:
+            outcome = "ran" if completed else "timeout"
+        if outcome not in OUTCOMES:
+            raise InputError(f"outcome: expected one of {OUTCOMES}, got {outcome!r}")
+        if self._halt is not None:
+            outcome, reason = self._halt
+            completed = False
         streams = {}
         for name, rec in self._rec.items():
             streams[name] = {k: np.asarray(v) for k, v in rec.items()}
@@ -697,6 +808,7 @@ class Rover:
             # where the IMU sits relative to O, body frame (both sites are on the chassis)
             "imu_position": (self.model.site("imu").pos - self.model.site("O").pos).tolist(),
             "completed": bool(completed),
+            "outcome": outcome,
             "reason": reason,
         }
         if "truth" in streams:
