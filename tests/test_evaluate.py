@@ -177,3 +177,84 @@ def test_ate_degenerate_alignment_says_so():
     with pytest.raises(InputError, match="collinear"):
         ev.ate(line, line, align="se3")
     assert ev.ate(line, line, align="origin").rmse == 0
+
+
+# ------------------------------------------------------------------------ time spans (one rule)
+def _shifted(truth: Trajectory, times: np.ndarray, offset=(0.0, 0.0, 0.0)) -> Trajectory:
+    """The truth's path sampled at ``times`` (which may lie beyond its span: extrapolated along
+    the quarter circle's own formula), plus a constant position offset."""
+    a = np.interp(times, truth.t, np.linspace(0, math.pi / 2, len(truth)), left=np.nan, right=np.nan)
+    rate = (math.pi / 2) / (truth.t[-1] - truth.t[0])
+    a = np.where(np.isnan(a), (times - truth.t[0]) * rate, a)
+    pos = np.c_[np.sin(a), 1 - np.cos(a), np.zeros(len(a))] + offset
+    return Trajectory(times, poses_from(pos, a))
+
+
+def test_an_estimate_ending_after_the_truth_is_evaluated_at_the_truths_end():
+    truth = quarter_circle()  # 0 .. 20 s
+    # an estimate at its own rate, one sample past the truth's end (as a fused IMU trajectory)
+    est = _shifted(truth, np.arange(0.0, 20.0 + 0.06, 0.03), offset=(0.0, 0.0, 0.0))
+    assert est.t[-1] > truth.t[-1]
+    g = ev.goal_error(est, truth)
+    print(f"span {g['t_start']}..{g['t_end']} s, path {g['path_length']:.6f} m, errors {g['x_m']:.2e} {g['y_m']:.2e}")
+    assert g["t_end"] == truth.t[-1] and g["t_start"] == 0.0
+    assert g["path_length"] == pytest.approx(math.pi / 2, rel=1e-4)
+    # the estimate interpolated at 20 s lies on the circle (chord error of 0.03 s steps only)
+    assert abs(g["x_m"]) < 1e-4 and abs(g["y_m"]) < 1e-4
+
+
+def test_an_estimate_starting_before_the_truth_is_evaluated_from_the_truths_start():
+    truth = quarter_circle()[20:]  # 2 .. 20 s
+    est = _shifted(quarter_circle(), np.arange(0.0, 20.0, 0.05), offset=(0.01, 0.0, 0.0))
+    g = ev.goal_error(est, truth, align="none")
+    assert g["t_start"] == pytest.approx(2.0) and g["t_end"] == pytest.approx(est.t[-1])
+    assert g["x_m"] == pytest.approx(0.01, abs=1e-4)
+
+
+def test_a_truth_extending_beyond_the_estimate_is_interpolated_at_its_ends():
+    truth = quarter_circle()
+    est = truth[50:150]
+    g = ev.goal_error(est, truth)
+    assert (g["t_start"], g["t_end"]) == (truth.t[50], truth.t[149])
+    assert g["path_length"] == pytest.approx(math.pi / 2 * 99 / 200, rel=1e-4)
+    assert ev.common_span(est, truth) is est, "an estimate within the truth's span is used as it is"
+
+
+def test_position_errors_follow_the_same_span():
+    truth = quarter_circle()
+    est = _shifted(truth, np.arange(-1.0, 21.0, 0.1), offset=(0.0, 0.0, 0.02))
+    t, err = ev.position_errors(est, truth)
+    assert t[0] == truth.t[0] and t[-1] == truth.t[-1]
+    assert err.shape == (len(t), 3)
+    assert np.allclose(err[:, 2], 0.02) and np.abs(err[:, :2]).max() < 1e-3
+
+
+def test_no_shared_span_is_refused():
+    truth = quarter_circle()
+    for est in (Trajectory(truth.t + 100, truth.poses), Trajectory(truth.t - 20, truth.poses)):
+        with pytest.raises(InputError, match="time span"):
+            ev.goal_error(est, truth)
+        with pytest.raises(InputError, match="time span"):
+            ev.position_errors(est, truth)
+
+
+def test_every_estimator_output_of_a_simulated_run_evaluates_against_its_truth():
+    """Issue #16: the fused trajectory ends with the IMU's last sample, after the last true pose."""
+    import solero.fusion
+    import solero.odometry
+    from solero.sim import Rover, Terrain
+
+    log = Rover(Terrain.flat(), seed=0).drive([(0.5, 0.0)], speed=0.1)
+    outputs = {
+        "fusion": solero.fusion.run(log).trajectory,
+        "odometry 3d": solero.odometry.run(log, "3d"),
+        "odometry standard": solero.odometry.run(log, "standard"),
+    }
+    assert outputs["fusion"].t[-1] > log.truth.t[-1], "the case of the issue: the estimate outlasts the truth"
+    for name, traj in outputs.items():
+        g = ev.goal_error(traj, log.truth)
+        t, err = ev.position_errors(traj, log.truth)
+        assert t[-1] == log.truth.t[-1]
+        print(f"{name}: goal error {g['x_m'] * 1e3:.1f} mm in x over {g['path_length']:.3f} m")
+        assert g["t_end"] == log.truth.t[-1] and g["path_length"] > 0.45
+        assert float(np.abs(err).max()) < 0.05

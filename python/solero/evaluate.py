@@ -8,6 +8,18 @@
   KITTI's 100-800 m lengths or the short rover-scale ones.
 
 The computations run in solero's Rust core; this module validates, pairs and summarises.
+
+Time spans (one rule, :func:`common_span`): an estimate is evaluated over the time span it shares
+with the truth, ``[max(first times), min(last times)]``, whichever of the two extends beyond the
+other. Estimators stamp their outputs with their own sensors' times, which need not fall inside the
+truth's samples (a fused trajectory ends with the IMU's last sample, stamped half an IMU period
+after the last true pose). Where the estimate extends beyond the truth, it is cut at the end of the
+shared span and its pose there interpolated between its own samples (positions linearly, attitudes
+by slerp); where the truth extends beyond the estimate, the truth is interpolated at the
+estimate's ends. :func:`goal_error` and :func:`position_errors` follow this rule; an estimate with
+no time in common with the truth (or a single instant) is refused. :func:`ate`, :func:`rpe` and
+:func:`segment_drift` pair poses by nearest timestamp within ``max_dt`` as evo does, so that their
+numbers agree with evo's on the same files (a pose with no true pose within ``max_dt`` is unpaired).
 """
 
 from __future__ import annotations
@@ -29,7 +41,9 @@ __all__ = [
     "ErrorStats",
     "associate",
     "ate",
+    "common_span",
     "goal_error",
+    "position_errors",
     "rpe",
     "segment_drift",
 ]
@@ -282,11 +296,52 @@ def segment_drift(
     return DriftResult(present, t_pct, r_deg, seg)
 
 
+def common_span(traj: Trajectory, truth: Trajectory) -> Trajectory:
+    """The estimate ``traj`` over the time span it shares with ``truth`` (the module's rule, above).
+
+    Its samples inside ``[max(traj.t[0], truth.t[0]), min(traj.t[-1], truth.t[-1])]``; where it
+    extends beyond the truth at an end, its pose at that end of the span is interpolated and added
+    (the result then carries no covariances, which are not interpolated). An estimate that lies
+    within the truth's span comes back as it is.
+
+    Raises:
+        InputError: not Trajectories, or less than two instants in common (no shared span).
+    """
+    _check_traj(traj, "traj")
+    _check_traj(truth, "truth")
+    t0 = max(float(traj.t[0]), float(truth.t[0]))
+    t1 = min(float(traj.t[-1]), float(truth.t[-1]))
+    if not t1 > t0:
+        raise InputError(
+            f"traj: expected an estimate sharing a time span with the truth; the estimate spans "
+            f"[{traj.t[0]:.3f}, {traj.t[-1]:.3f}] s, the truth [{truth.t[0]:.3f}, {truth.t[-1]:.3f}] s"
+        )
+    if traj.t[0] >= t0 and traj.t[-1] <= t1:
+        return traj
+    inside = np.flatnonzero((traj.t > t0) & (traj.t < t1))
+    times = np.concatenate([[t0], traj.t[inside], [t1]])
+    return Trajectory(times, _core.interpolate_poses(traj.t, traj.poses, times), name=traj.name)
+
+
+def position_errors(traj: Trajectory, truth: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Estimated minus true position at each time of the estimate over the shared span
+    (:func:`common_span`): ``(t (M,), errors (M, 3))``, seconds and metres, world frame; the truth
+    interpolated at the estimate's times.
+
+    Raises:
+        InputError: as :func:`common_span`.
+    """
+    est = common_span(traj, truth)
+    return est.t.copy(), est.positions - truth.interpolate(est.t).positions
+
+
 def goal_error(traj: Trajectory, truth: Trajectory, *, align: str = "origin") -> dict[str, float | str | None]:
     """The paper's error at the goal.
 
-    The true poses at the estimate's first and last timestamps are interpolated from ``truth``. The
-    path length is that of the true path between those times.
+    Over the time span the estimate shares with the truth (:func:`common_span`): the goal is the
+    end of that span, the start its beginning; the true poses there are interpolated from
+    ``truth`` and the estimate's, where it extends beyond the truth, from the estimate. The path
+    length is that of the true path over the span. ``t_start`` and ``t_end`` report the span.
 
     Args:
         align: ``"origin"`` moves the estimate rigidly so that its first pose is the true one (a no-op
@@ -297,14 +352,18 @@ def goal_error(traj: Trajectory, truth: Trajectory, *, align: str = "origin") ->
         ``x``, ``y``, ``z``: |error| per world axis at the goal, % of the path length; ``x_m``, ``y_m``,
         ``z_m``: signed error (estimate - truth), m; ``yaw``: |yaw error|, degrees; ``yaw_signed``:
         degrees; ``yaw_pct``: see :data:`YAW_PERCENT_DEFINITION` (None when the true heading does
-        not change); ``path_length`` (m); ``heading_change`` (degrees); ``yaw_pct_definition``.
+        not change); ``path_length`` (m); ``heading_change`` (degrees); ``yaw_pct_definition``;
+        ``t_start``, ``t_end``: the span compared (s).
 
     Raises:
-        InputError: fewer than two estimated poses, an estimate extending outside the truth's time
-            span, a true path of zero length, or an alignment other than ``"origin"``/``"none"``.
+        InputError: fewer than two estimated poses, an estimate sharing no time span with the
+            truth, a true path of zero length, or an alignment other than ``"origin"``/``"none"``.
     """
     _check_traj(traj, "traj")
     _check_traj(truth, "truth")
+    if len(traj) < 2:
+        raise InputError(f"traj: expected at least 2 estimated poses for a goal error, got {len(traj)}")
+    traj = common_span(traj, truth)
     g = _core.goal_error(traj.t, traj.poses, truth.t, truth.poses, align)
     length = g["path_length"]
     if length <= 1e-12:
@@ -327,4 +386,6 @@ def goal_error(traj: Trajectory, truth: Trajectory, *, align: str = "origin") ->
         "path_length": float(length),
         "heading_change": math.degrees(heading),
         "yaw_pct_definition": YAW_PERCENT_DEFINITION,
+        "t_start": float(traj.t[0]),
+        "t_end": float(traj.t[-1]),
     }

@@ -27,7 +27,7 @@ PAPER_FULL_3D = {"x": 1.4, "y": 2.0, "z": 2.8, "yaw": 4.0}
 
 
 def _profile_rms(traj, truth) -> dict[str, float]:
-    e = traj.positions - truth.positions
+    _, e = ev.position_errors(traj, truth)
     return {"x": float(np.sqrt(np.mean(e[:, 0] ** 2))), "z": float(np.sqrt(np.mean(e[:, 2] ** 2)))}
 
 

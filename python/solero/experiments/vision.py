@@ -10,12 +10,15 @@
 
 from __future__ import annotations
 
+import math
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .. import evaluate as ev
 from .. import odometry, vision
 from ..reference import opencv_vme
 from ..sim import Rover, Terrain
@@ -23,7 +26,10 @@ from . import ClaimResult, Context, Experiment, ExperimentResult, register
 
 
 def _drift(traj, truth) -> float:
-    return 100 * float(np.linalg.norm(traj.positions[-1] - truth.positions[-1])) / truth.path_length
+    """Final position error, % of the true path length, over the span the estimate shares with the
+    truth (:func:`solero.evaluate.common_span`)."""
+    g = ev.goal_error(traj, truth, align="none")
+    return 100 * math.hypot(g["x_m"], g["y_m"], g["z_m"]) / g["path_length"]
 
 
 def _case(terrain, waypoints, seed: int) -> dict:
@@ -39,8 +45,8 @@ def _case(terrain, waypoints, seed: int) -> dict:
         "vme": res,
         "truth": truth,
         "drift_pct": {
-            "solero_vme": _drift(res.trajectory, truth),
-            "opencv_reference": _drift(ref, truth),
+            "solero_vme": _drift(res.trajectory, log.truth),
+            "opencv_reference": _drift(ref, log.truth),
             "odometry_3d": _drift(odo, log.truth),
         },
         "path_length_m": truth.path_length,
