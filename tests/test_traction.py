@@ -90,7 +90,7 @@ def static_results():
     out = {}
     for name in ("climb 12°", "side slope 10°", "rocks"):
         for variant in ("paper", "full3d"):
-            out[(name, variant)] = et.static_check(Rover(terrains[name]), hold_s=0.6, variant=variant)
+            out[(name, variant)] = et.static_check(Rover(terrains[name]), hold_s=1.0, variant=variant)
     return out
 
 

@@ -59,33 +59,12 @@ def static_terrains() -> dict[str, Terrain]:
     return {name: make() for name, make in STATIC_TERRAINS.items()}
 
 
-def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -> dict[str, object]:
-    """Holds ``rover`` still (speed 0) for ``hold_s`` seconds and evaluates ``M U - R`` with MuJoCo's
-    contact forces and actuator torques in ``U`` and the true joint angles, attitude and contact
-    angles in the state.
-
-    Returns a dict: ``state`` (TractionState), ``U``, ``M``, ``R``, ``residual`` (15,), and the
-    largest residuals per group relative to the weight ``W``: ``force`` (N/W), ``moment``
-    (N·m/(W·wheelbase)), ``wheel`` (N·m/(W·r)), ``joints`` (N·m/(W·bogie half length)).
-    """
-    for _ in range(round(hold_s * rover.controller.rate_hz)):
-        rover.step(0.0, 0.0)
+def _wheel_forces(rover: Rover) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The contact forces on each wheel ``(6, 3)`` (world frame, N), their normal-force-weighted
+    contact normals ``(6, 3)`` (MuJoCo's; the net force's direction is not the normal, traction
+    tilts it) and which wheels touch."""
     m, d = rover.model, rover.data
-    g = rover.geometry
-    body_from_world = d.xmat[rover._chassis].reshape(3, 3).T
-    q = d.xquat[rover._chassis]
-    roll = math.atan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (q[0] * q[2] - q[3] * q[1]))))
-
-    def qpos(name: str) -> float:
-        return float(d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]])
-
-    bogie = np.array([qpos("bogie_left"), qpos("bogie_right")])
-    fork = qpos("fork_upper")
-    steering = np.array([qpos("steer_front"), qpos("steer_rear")])
     force = np.zeros((6, 3))
-    # Contact angles from the net force's normal direction is not right (traction tilts it): use
-    # MuJoCo's contact normals instead, weighted by the normal force.
     normals = np.zeros((6, 3))
     in_contact = np.zeros(6, bool)
     f6 = np.zeros(6)
@@ -100,6 +79,50 @@ def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -
         force[w] += sign * (frame.T @ f6[:3])
         normals[w] += max(f6[0], 0.0) * sign * c.frame[:3]
         in_contact[w] = True
+    return force, normals, in_contact
+
+
+def static_check(
+    rover: Rover, *, hold_s: float = 1.0, variant: str = "paper", average_s: float = 0.2
+) -> dict[str, object]:
+    """Holds ``rover`` still (speed 0) for ``hold_s`` seconds and evaluates ``M U - R`` with MuJoCo's
+    contact forces and actuator torques in ``U`` and the true joint angles, attitude and contact
+    angles in the state.
+
+    The forces and torques are averaged over the last ``average_s`` seconds of the hold: at any one
+    instant the contacts' chatter accelerates the rover by up to 0.2 % of g, which a snapshot
+    counts as a force residual.
+
+    Returns a dict: ``state`` (TractionState), ``U``, ``M``, ``R``, ``residual`` (15,), and the
+    largest residuals per group relative to the weight ``W``: ``force`` (N/W), ``moment``
+    (N·m/(W·wheelbase)), ``wheel`` (N·m/(W·r)), ``joints`` (N·m/(W·bogie half length)).
+    """
+    cycles = round(hold_s * rover.controller.rate_hz)
+    n_avg = max(1, min(cycles, round(average_s * rover.controller.rate_hz)))
+    force = np.zeros((6, 3))
+    normals = np.zeros((6, 3))
+    torque = np.zeros(6)
+    for k in range(cycles):
+        rover.step(0.0, 0.0)
+        if k >= cycles - n_avg:
+            f, nrm, in_contact = _wheel_forces(rover)
+            force += f / n_avg
+            normals += nrm / n_avg
+            torque += rover.data.actuator_force[rover._drive] / n_avg
+    m, d = rover.model, rover.data
+    g = rover.geometry
+    body_from_world = d.xmat[rover._chassis].reshape(3, 3).T
+    q = d.xquat[rover._chassis]
+    roll = math.atan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (q[0] * q[2] - q[3] * q[1]))))
+
+    def qpos(name: str) -> float:
+        return float(d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]])
+
+    bogie = np.array([qpos("bogie_left"), qpos("bogie_right")])
+    fork = qpos("fork_upper")
+    steering = np.array([qpos("steer_front"), qpos("steer_rear")])
+    in_contact = np.linalg.norm(normals, axis=1) > 0
     force_b = force @ body_from_world.T
     n_b = normals @ body_from_world.T
     angle = np.zeros(6)
@@ -131,7 +154,7 @@ def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -
         U[12], U[13] = lat[0], lat[5]
     else:
         U[12:18] = lat
-    U[n - 6 :] = d.actuator_force[rover._drive]
+    U[n - 6 :] = torque
     res = M @ U - R
     W = float(det["weight_n"])
     return {

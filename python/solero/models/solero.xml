@@ -236,10 +236,23 @@
            front wheel down.) The steering axis, M(0.271, 0, 0.138), is on the coupler. -->
       <body name="fork_upper" pos="0.053 0 0">
         <!-- upper link hinge about y. Positive angle = link end down = front wheel down relative
-             to the chassis. Stops: -1.32 rad up (Shrimp III maxStop 1.32 about -y; wheel 0.14 m
-             above nominal) and +0.52 rad down (assumed, before the four-bar's dead point near
-             +0.69 rad; wheel 0.067 m below nominal; the asset's -1.93 is past that point). -->
-        <joint name="fork_upper" axis="0 1 0" range="-1.32 0.52"/>
+             to the chassis. Wheel travel (derived from this four-bar, the loop closed at each
+             angle): 0.158 m up at -1.50 rad, 0.139 at -1.32, 0.054 m down at +0.42, 0.067 at +0.52.
+             Stops, both assumed (issue #16, measured in NOTES-sim.md):
+             -1.50 rad up (Shrimp III maxStop 1.32 about -y, wheel 0.139 m up). At 1.32 the front
+             wheel of a rover climbing a 17.4 cm (1.5 wheel diameter) step stops on the edge's
+             corner with its centre 2.4 cm above it; the fork is then rigid on its stop, the body
+             lifts off the bogies (2 N on each wheel) and nothing pushes: SOLERO's claimed 2-diameter
+             climbing needs more travel than the asset's stop, 1.50 gives 2.1 cm more.
+             +0.42 rad down (before the four-bar's dead point near +0.69 rad; the asset's -1.93 is
+             past it). When the rear wheel meets a face above its axle it can rise only by the
+             face's friction, which its own motor must supply: torque >= R x its load, 0.754 N m /
+             0.058 m = 13.0 N. Its load is the body's lever about the bogie pivots, and the front
+             wheel's load presses the rear down through it (x 1.5 at the pitch of a 6 cm step). With
+             the stop at 0.52 the fork still presses the front wheel down on a 6 cm step (13-17 N on
+             the rear: stalled); at 0.42 the front wheel hangs on its stop while the rear wheel
+             climbs, and 6-17.4 cm steps are climbed with every controller. -->
+        <joint name="fork_upper" axis="0 1 0" range="-1.50 0.42"/>
         <!-- Shrimp III upper link 0.03806 kg + its spring half 0.02 kg, CoM M(0.1088, 0, 0.2311);
              inertia of a 0.1085 x 0.015 x 0.015 bar along the link (derived) -->
         <inertial pos="0.0558 0 0.0116" euler="0 -0.46965 0" mass="0.058"
@@ -252,7 +265,7 @@
         <!-- the coupler ("fork"), hinged at the upper pin B -->
         <body name="fork" pos="0.096752 0 0.049104">
           <!-- coupler hinge at the upper pin. Range (assumed) wider than the angles that the upper
-               link's stops allow (-0.45 .. +0.85 rad), so that only those stops act. -->
+               link's stops allow (-0.33 .. +0.89 rad), so that only those stops act. -->
           <joint name="fork_coupler" axis="0 1 0" range="-0.7 1.1"/>
           <!-- Shrimp III "front fork": 0.1159 kg, CoM M(0.221, 0, 0.168), inertia
                (1.826e-4, 3.500e-4, 1.769e-4, Ixz 1.192e-4) -->
@@ -290,9 +303,9 @@
       </body>
       <body name="fork_lower" pos="0.072 0 -0.05">
         <!-- lower link hinge about y at M(0.072, 0, 0.1695) (Shrimp III). Range (assumed) wider
-             than the angles the upper link's stops allow (-1.09 .. +0.48 rad), so that only those
+             than the angles the upper link's stops allow (-1.21 .. +0.39 rad), so that only those
              stops act. -->
-        <joint name="fork_lower" axis="0 1 0" range="-1.2 0.6"/>
+        <joint name="fork_lower" axis="0 1 0" range="-1.35 0.6"/>
         <!-- Shrimp III lower link 0.04492 kg + its spring half 0.02 kg, CoM at the link's centre
              M(0.1288, 0, 0.1888); inertia of a 0.1219 x 0.015 x 0.015 bar (derived) -->
         <inertial pos="0.0568 0 0.0193" euler="0 -0.32120 0" mass="0.065"
@@ -352,7 +365,9 @@
          Rest length 0.0800 m (tuned here): preloaded by 14.6 mm (72 N) so that the front wheel
          carries 15 % of the weight at rest on flat ground (measured; with the rest length at the
          nominal pose it carries 7.6 %, cf. MODELLING ~9 %). Less preload helps the front wheel up
-         a step, more helps it hold the ground; 12.5 % .. 17.7 % for 0.075 .. 0.085 m.
+         a step, more helps it hold the ground; 12.5 % .. 17.7 % for 0.075 .. 0.085 m. The front
+         wheel's load also presses the rear wheel down (the body's lever about the bogie pivots):
+         the rear carries 18.2 % here, 10 % with no preload (measured; see fork_upper's stops).
          damping 5 N s/m assumed. -->
     <spatial name="fork_spring" stiffness="4905" springlength="0.0800" damping="5">
       <site site="fork_spring_upper"/>

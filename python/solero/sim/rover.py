@@ -80,10 +80,12 @@ OUTCOMES: tuple[str, ...] = (
     "left_terrain",  # halt: a wheel centre left the terrain's extent, or the rover fell below it
     "tipped_over",  # halt: roll or pitch beyond TIP_LIMIT_RAD
 )
-#: Roll or pitch (Z-Y-X, rad) past which the rover has tipped over: 1.0 rad (57°) is beyond its
-#: static stability (sideways atan(0.182 / 0.153) = 50° for the bogie wheels' half track over the
-#: centre of mass height, models/solero.xml) and far beyond the 20-35° of pitch met climbing steps.
-TIP_LIMIT_RAD = 1.0
+#: Roll or pitch (Z-Y-X, rad) past which the rover has tipped over: 1.4 rad (80°), the attitude
+#: beyond which the predictive controller finds no static equilibrium either. Sideways it is far
+#: past the rover's static stability (atan(0.182 / 0.153) = 50°: the bogie wheels' half track over
+#: the centre of mass height, models/solero.xml); nose down it clears the 57° that a rover reaches,
+#: and recovers from, coming down off a 17.4 cm block.
+TIP_LIMIT_RAD = 1.4
 #: A run stalls when, with a speed commanded throughout, neither O nor any wheel centre has moved
 #: STALL_MOTION_M over the last STALL_WINDOW_S (net displacement: rocking in place is a stall; a
 #: front wheel creeping up a step face is not).
