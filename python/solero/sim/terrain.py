@@ -21,10 +21,10 @@ from ..errors import InputError
 
 __all__ = ["DIP_TRAVEL_M", "Box", "Heightfield", "Patch", "Terrain"]
 
-#: The deepest dip :meth:`Terrain.random` digs (m): under the 0.067 m that the front fork lets its
+#: The deepest dip :meth:`Terrain.random` digs (m): under the 0.054 m that the front fork lets its
 #: wheel drop below the nominal pose (its lower stop, models/solero.xml), the least downward travel
 #: of any wheel relative to the others.
-DIP_TRAVEL_M = 0.06
+DIP_TRAVEL_M = 0.05
 
 
 def _friction(value: object, name: str) -> float:
@@ -373,7 +373,7 @@ class Terrain:
         drive; within ``flat_start`` (m) of the origin the ground is level (the start pose).
 
         Dips within the chassis' travel, by construction: a pit is at most ``pit_depth`` deep, and
-        ``pit_depth`` may not exceed :data:`DIP_TRAVEL_M` (0.06 m, under the fork's 0.067 m downward
+        ``pit_depth`` may not exceed :data:`DIP_TRAVEL_M` (0.05 m, under the fork's 0.054 m downward
         travel below the nominal pose, the smallest wheel drop the suspension allows); the bowls'
         floors curve less than the wheel (curvature ``4 depth / radius^2`` <= 1 / 0.058 m at the
         limits), so a wheel reaches the bottom of every pit. ``description["features"]`` lists every
@@ -414,7 +414,7 @@ class Terrain:
         if pit_depth > DIP_TRAVEL_M:
             raise InputError(
                 f"pit_depth: expected at most {DIP_TRAVEL_M} m (within the chassis' travel: the fork lets the front "
-                f"wheel drop 0.067 m below its nominal pose), got {pit_depth!r}"
+                f"wheel drop 0.054 m below its nominal pose), got {pit_depth!r}"
             )
         size = _positive(size, "size")
         cell = _positive(cell, "cell")
