@@ -13,20 +13,54 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, SoleroError
 
 __all__ = [
     "EXPERIMENT_MODULES",
     "PAPER_CLAIMS",
+    "UNSOUND_OUTCOMES",
     "Claim",
     "ClaimResult",
     "Context",
     "Experiment",
     "ExperimentResult",
+    "UnsoundRunError",
     "load_all",
     "register",
     "registry",
+    "require_sound",
+    "sound_run",
 ]
+
+
+#: How a simulated run can end without measuring anything (``log.meta["outcome"]``, see
+#: :data:`solero.sim.rover.OUTCOMES`): the rover left its terrain or tipped over. A run that stalled
+#: at an obstacle or ran out of time did measure something (that the rover could not go on); a run
+#: off its ground or on its side did not.
+UNSOUND_OUTCOMES: tuple[str, ...] = ("left_terrain", "tipped_over")
+
+
+class UnsoundRunError(SoleroError, RuntimeError):
+    """An experiment was given a run it must not measure on (it left its terrain or tipped over)."""
+
+
+def sound_run(log, *, allow: tuple[str, ...] = ()) -> bool:
+    """Whether a simulated run can be measured on: its outcome is not one of
+    :data:`UNSOUND_OUTCOMES` (less those in ``allow``). A log without an outcome (a real rover's,
+    or an older simulator's) is taken as it is."""
+    outcome = log.meta.get("outcome")
+    return outcome is None or outcome not in UNSOUND_OUTCOMES or outcome in allow
+
+
+def require_sound(log, what: str, *, allow: tuple[str, ...] = ()):
+    """``log`` if :func:`sound_run`, else :class:`UnsoundRunError` naming the run (``what``), how it
+    ended and why: an experiment refuses to measure on it."""
+    if not sound_run(log, allow=allow):
+        raise UnsoundRunError(
+            f"{what}: the run ended {log.meta.get('outcome')!r} ({log.meta.get('reason', '')}); "
+            "an experiment does not measure on it"
+        )
+    return log
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from .. import WHEEL_NAMES, traction
 from ..log import SensorLog
 from ..sim import Rover, Terrain
 from ..sim.control import PurePursuit
-from . import ClaimResult, Context, Experiment, ExperimentResult, register
+from . import ClaimResult, Context, Experiment, ExperimentResult, UnsoundRunError, register, sound_run
 
 FRICTIONS = (1.0, 0.8, 0.6, 0.4, 0.3)
 VALID_DISTANCE_M = 0.1  # the paper's validity rule: final positions within 0.1 m
@@ -310,6 +310,8 @@ def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, di
         "controller": controller,
         "seed": int(seed),
         "completed": bool(log.meta["completed"]),
+        "outcome": log.meta["outcome"],
+        "sound": sound_run(log),
         "final_x": float(pos[-1, 0]),
         "final_y": float(pos[-1, 1]),
         "distance_m": float(travelled[-1]),
@@ -340,13 +342,16 @@ def _pairs(cells: list[dict]) -> list[dict]:
             continue
         p, r = pair["predictive"], pair["reactive"]
         gap = math.hypot(p["final_x"] - r["final_x"], p["final_y"] - r["final_y"])
+        # the paper's validity rule, on runs that stayed on their terrain and on their wheels
+        sound = bool(p.get("sound", True) and r.get("sound", True))
         out.append(
             {
                 "terrain": t,
                 "friction": f,
                 "seed": s,
                 "final_gap_m": gap,
-                "valid": bool(gap < VALID_DISTANCE_M),
+                "valid": bool(gap < VALID_DISTANCE_M and sound),
+                "sound": sound,
                 "predictive_completed": p["completed"],
                 "reactive_completed": r["completed"],
                 "mean_slip": {"predictive": p["mean_slip"], "reactive": r["mean_slip"]},
@@ -367,7 +372,13 @@ def slip_claims(cells: list[dict]) -> tuple[list[ClaimResult], list[dict]]:
     text = ", ".join(
         f"{p['terrain']} μ={p['friction']:g}: {p['mean_slip']['predictive'] * 100:.2f} vs "
         f"{p['mean_slip']['reactive'] * 100:.2f} %"
-        + ("" if p["valid"] else f" (invalid, gap {p['final_gap_m']:.2f} m)")
+        + (
+            ""
+            if p["valid"]
+            else f" (invalid, gap {p['final_gap_m']:.2f} m)"
+            if p["sound"]
+            else " (invalid: a run left its terrain or tipped over)"
+        )
         for p in pairs
     )
     c1 = ClaimResult(
@@ -449,31 +460,76 @@ def run_slip(ctx: Context) -> ExperimentResult:
     return ExperimentResult({"cells": table, "pairs": pairs, "distance_m": distance}, claims, figures)
 
 
+CLIMB_HEIGHTS_CM = (6, 8, 10, 12, 14, 16, 18, 20)
+CLIMB_FRICTIONS = (0.8, 0.6)
+
+
 def run_climbing(ctx: Context) -> ExperimentResult:
-    heights = (12,) if ctx.quick else (6, 8, 10, 12, 14, 16)
-    friction = 0.8
+    """Both controllers over a ladder of blocks at each friction: the highest block each climbs
+    with every lower one climbed too (a ladder that is not monotone measures something other than
+    climbing, and is reported as such)."""
+    from .rover import monotone_climbing
+
+    heights = (8, 12) if ctx.quick else CLIMB_HEIGHTS_CM
+    frictions = (0.8,) if ctx.quick else CLIMB_FRICTIONS
     rows = []
-    for h in heights:
-        row = {"height_cm": h}
+    for friction in frictions:
+        for h in heights:
+            row = {"height_cm": h, "friction": friction}
+            for c in ("predictive", "reactive"):
+                cell = drive_cell(f"step{h}", friction, c, ctx.seed, 2.0)
+                if not cell["sound"] and cell["outcome"] != "tipped_over":
+                    raise UnsoundRunError(f"traction_climbing: {c} at {h} cm, mu {friction}: ended {cell['outcome']!r}")
+                row[c] = {
+                    "climbed": bool(cell["outcome"] == "reached" and cell["final_x"] > 1.5),
+                    "outcome": cell["outcome"],
+                    "final_x": cell["final_x"],
+                    "mean_slip": cell["mean_slip"],
+                }
+            rows.append(row)
+    summary = {}
+    for friction in frictions:
+        ladder = [r for r in rows if r["friction"] == friction]
+        summary[friction] = {}
         for c in ("predictive", "reactive"):
-            cell = drive_cell(f"step{h}", friction, c, ctx.seed, 2.0)
-            row[c] = {
-                "climbed": bool(cell["final_x"] > 1.5),
-                "final_x": cell["final_x"],
-                "mean_slip": cell["mean_slip"],
-            }
-        rows.append(row)
-    only_pred = [r["height_cm"] for r in rows if r["predictive"]["climbed"] and not r["reactive"]["climbed"]]
-    only_reac = [r["height_cm"] for r in rows if r["reactive"]["climbed"] and not r["predictive"]["climbed"]]
+            climbed = [r[c]["climbed"] for r in ladder]
+            best = 0
+            for r, ok in zip(ladder, climbed, strict=True):
+                if not ok:
+                    break
+                best = r["height_cm"]
+            summary[friction][c] = {"highest_cm": best, "monotone": monotone_climbing(climbed)}
+    # a friction's ladders are judged only when both are monotone in height
+    judged = [f for f, s in summary.items() if all(v["monotone"] for v in s.values())]
+    monotone = len(judged) == len(summary)
+    better = [f for f in judged if summary[f]["predictive"]["highest_cm"] > summary[f]["reactive"]["highest_cm"]]
+    worse = [f for f in judged if summary[f]["predictive"]["highest_cm"] < summary[f]["reactive"]["highest_cm"]]
+    text = "; ".join(
+        f"μ {f:g}: highest climbed (every lower one too) predictive {s['predictive']['highest_cm']} cm, "
+        f"reactive {s['reactive']['highest_cm']} cm"
+        + ("" if f in judged else " (not judged: a ladder is not monotone in height)")
+        for f, s in summary.items()
+    )
+    ladders = "; ".join(
+        f"μ {f:g} "
+        + ", ".join(
+            f"{r['height_cm']} cm {'Y' if r['predictive']['climbed'] else 'n'}/{'Y' if r['reactive']['climbed'] else 'n'}"
+            for r in rows
+            if r["friction"] == f
+        )
+        for f in frictions
+    )
     claim = ClaimResult(
         "S4.climbing",
-        "climbed (predictive/reactive): "
-        + ", ".join(f"{r['height_cm']} cm {r['predictive']['climbed']}/{r['reactive']['climbed']}" for r in rows)
-        + f"; only predictive: {only_pred}, only reactive: {only_reac}",
-        bool(only_pred) and not only_reac,
-        f"Terrain.steps([h], [0.8], lengths=0.6, friction={friction}), 2 m at 0.1 m/s; climbed = past x = 1.5 m.",
+        f"{text}; judged at μ {judged or 'none'}: predictive higher at {better or 'none'}, reactive higher at "
+        f"{worse or 'none'}; climbed (predictive/reactive): {ladders}; every ladder monotone in height: {monotone}",
+        (bool(better) and not worse) if judged else None,
+        f"Terrain.steps([h], [0.8], lengths=0.6) (a block: up and down again), heights {list(heights)} cm at "
+        f"μ {list(frictions)}, 2 m at 0.1 m/s; climbed = the run reached x = 2 m. Holds when predictive control "
+        "climbs higher than reactive at some friction and lower at none, over the frictions where both ladders are "
+        "monotone in height (the others are reported, not judged).",
     )
-    return ExperimentResult({"steps": rows}, [claim], [])
+    return ExperimentResult({"steps": rows, "summary": {str(k): v for k, v in summary.items()}}, [claim], [])
 
 
 def run_timing(ctx: Context) -> ExperimentResult:
@@ -527,6 +583,10 @@ register(
         "Sect. 4",
         "Predictive vs reactive control on box steps",
         run_climbing,
-        {"heights_cm": [6, 8, 10, 12, 14, 16], "friction": 0.8, "quick": {"heights_cm": [12]}},
+        {
+            "heights_cm": list(CLIMB_HEIGHTS_CM),
+            "frictions": list(CLIMB_FRICTIONS),
+            "quick": {"heights_cm": [8, 12], "frictions": [0.8]},
+        },
     )
 )

@@ -11,6 +11,7 @@ says otherwise, so that stereo images render headless on a machine without a GPU
 from __future__ import annotations
 
 from . import render  # noqa: F401  (before mujoco: selects EGL)
+from .contact import BeyondTravel, ContactReport, contact_report
 from .control import ControlInput, Controller, ControlOutput, PurePursuit, WheelSpeedPI
 from .geometry import geometry_from_model, load_geometry
 from .model import MODEL_PATH
@@ -21,6 +22,8 @@ from .terrain import Patch, Terrain
 __all__ = [
     "MODEL_PATH",
     "AngleSensorNoise",
+    "BeyondTravel",
+    "ContactReport",
     "ControlInput",
     "ControlOutput",
     "Controller",
@@ -35,6 +38,7 @@ __all__ = [
     "SimulationError",
     "Terrain",
     "WheelSpeedPI",
+    "contact_report",
     "geometry_from_model",
     "load_geometry",
 ]

@@ -34,6 +34,7 @@ from .model import (
     CARRIER_BOGIE,
     CARRIER_JOINTS,
     DRIVE_ACTUATORS,
+    FORK_JOINT,
     FORK_LOOP,
     MODEL_PATH,
     STEER_ACTUATORS,
@@ -91,6 +92,9 @@ TIP_LIMIT_RAD = 1.4
 #: front wheel creeping up a step face is not).
 STALL_WINDOW_S = 10.0
 STALL_MOTION_M = 0.02
+#: A wheel this close to the ground touches it, m (a tenth of a millimetre: MuJoCo's soft contacts
+#: sink the wheels 0.1-0.4 mm into the ground under load).
+TOUCH_M = 1e-4
 #: How far below the terrain's lowest point O may be before the rover has fallen off it, m.
 FALL_DEPTH_M = 0.3
 
@@ -335,6 +339,14 @@ class Rover:
         self._bogie_q = np.array([m.jnt_qposadr[ident(mujoco.mjtObj.mjOBJ_JOINT, j)] for j in BOGIE_JOINTS])
         self._carrier_q = np.array([m.jnt_qposadr[ident(mujoco.mjtObj.mjOBJ_JOINT, j)] for j in CARRIER_JOINTS])
         self._fork_eq = ident(mujoco.mjtObj.mjOBJ_EQUALITY, FORK_LOOP)
+        fork_joint = ident(mujoco.mjtObj.mjOBJ_JOINT, FORK_JOINT)
+        self._fork_q = m.jnt_qposadr[fork_joint]
+        bogie_joint = ident(mujoco.mjtObj.mjOBJ_JOINT, BOGIE_JOINTS[0])
+        #: the stops of the passive joints, rad (the suspension's travel)
+        self.joint_ranges = {
+            "fork": [float(v) for v in m.jnt_range[fork_joint]],
+            "bogie": [float(v) for v in m.jnt_range[bogie_joint]],
+        }
         self._s_enc = [sensor(f"enc_{w}") for w in WHEEL_NAMES]
         self._s_bogie = [sensor("angle_bogie_left"), sensor("angle_bogie_right")]
         self._s_fork = sensor("angle_fork")
@@ -342,6 +354,8 @@ class Rover:
         self._s_gyro, self._s_accel = sensor("imu_gyro"), sensor("imu_accel")
         self._s_pos, self._s_quat = sensor("truth_pos"), sensor("truth_quat")
         self._geom_to_wheel = {int(g): i for i, g in enumerate(self._wheel_geoms)}
+        self._ground_geoms = [g for g in range(m.ngeom) if m.geom_contype[g] == 1 and m.geom_bodyid[g] == 0]
+        self._fromto = np.zeros(6)
         self._vel6 = np.zeros(6)
         self._imu_site = ident(mujoco.mjtObj.mjOBJ_SITE, "imu")
         self._centre_sites = np.array([ident(mujoco.mjtObj.mjOBJ_SITE, f"wheel_centre_{w}") for w in WHEEL_NAMES])
@@ -422,10 +436,23 @@ class Rover:
             raise SimulationError(f"the physics diverged at t = {d.time - self._t0:.3f} s (bad accelerations)")
 
     def _wheel_contacts(self) -> dict[str, np.ndarray]:
+        """Per wheel: normal force (N, the sum over its contacts), whether it touches the ground,
+        the contact point and the contact normal (terrain to wheel, world frame), and slip.
+
+        A wheel is *in contact* when it touches the ground: MuJoCo reports a contact between the
+        two, or their distance is at most :data:`TOUCH_M`, whatever the force at that instant. A
+        soft contact can carry no force for a step while the wheel still touches (measured on
+        rocks: every wheel "lost" by the force alone was within 0.01 mm of the ground or into
+        it). The point and the normal are the normal-force-weighted means over the wheel's
+        contacts (the plain means when it carries no force; straight up when only the distance
+        says it touches)."""
         m, d = self.model, self.data
         force = np.zeros(6)
         point = np.zeros((6, 3))
         normal = np.zeros((6, 3))
+        count = np.zeros(6)
+        point_plain = np.zeros((6, 3))
+        normal_plain = np.zeros((6, 3))
         f6 = np.zeros(6)
         for i in range(d.ncon):
             c = d.contact[i]
@@ -438,8 +465,29 @@ class Rover:
             force[w] += fn
             point[w] += fn * c.pos
             normal[w] += fn * n
-        in_contact = force > 1e-6
-        point[in_contact] /= force[in_contact, None]
+            count[w] += 1
+            point_plain[w] += c.pos
+            normal_plain[w] += n
+        in_contact = count > 0
+        # A wheel the collider reports no contact for may still touch: MuJoCo's heightfield
+        # collider can miss a wheel that is into the ground by a tenth of a millimetre. Ask for
+        # the distance (only then: it costs a fifth of a control cycle for six wheels).
+        for w in np.flatnonzero(~in_contact):
+            gap = min(
+                mujoco.mj_geomDistance(m, d, int(self._wheel_geoms[w]), g, 2 * TOUCH_M, self._fromto)
+                for g in self._ground_geoms
+            )
+            if gap <= TOUCH_M:
+                in_contact[w] = True
+                point[w] = self._fromto[3:] if gap >= 0 else self._fromto[:3]
+                count[w] = 1
+                point_plain[w] = point[w]
+                normal_plain[w] = np.array([0.0, 0.0, 1.0])  # direction unknown without a contact
+        loaded = force > 1e-6
+        point[loaded] /= force[loaded, None]
+        unloaded = in_contact & ~loaded
+        point[unloaded] = point_plain[unloaded] / count[unloaded, None]
+        normal[unloaded] = normal_plain[unloaded]
         nn = np.linalg.norm(normal, axis=1)
         normal[in_contact] /= nn[in_contact, None]
         # Slip: rim speed against the wheel centre's speed along the rolling direction.
@@ -514,7 +562,16 @@ class Rover:
         self._record("commands", t, torque=torque, steering=steering, speed=v, curvature=k)
         self._record("wheels", t, **contacts)
         lb, lf = self._loop_errors()
-        self._record("diagnostics", t, loop_bogie=lb, loop_fork=lf, rpy_true=rpy)
+        q = d.qpos
+        self._record(
+            "diagnostics",
+            t,
+            loop_bogie=lb,
+            loop_fork=lf,
+            rpy_true=rpy,
+            bogie_true=q[self._bogie_q].copy(),
+            fork_true=float(q[self._fork_q]),
+        )
         return u
 
     def _check_output(self, out: object, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -809,6 +866,7 @@ class Rover:
             "imu_errors": {k: v.tolist() for k, v in self._imu.state().items()},
             # where the IMU sits relative to O, body frame (both sites are on the chassis)
             "imu_position": (self.model.site("imu").pos - self.model.site("O").pos).tolist(),
+            "joint_ranges": self.joint_ranges,
             "completed": bool(completed),
             "outcome": outcome,
             "reason": reason,
