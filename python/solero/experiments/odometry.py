@@ -21,7 +21,7 @@ import numpy as np
 from .. import evaluate as ev
 from .. import odometry
 from ..sim import Rover, Terrain
-from . import ClaimResult, Context, Experiment, ExperimentResult, register
+from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
 
 PAPER_FULL_3D = {"x": 1.4, "y": 2.0, "z": 2.8, "yaw": 4.0}
 
@@ -194,13 +194,27 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
     return ExperimentResult(metrics, [claim], [figure])
 
 
+#: Contact normals of one wheel further apart than this touch two surfaces, rad.
+ONE_SURFACE_RAD = float(np.radians(10.0))
+
+
 def true_contact_angles(log) -> tuple[np.ndarray, np.ndarray]:
     """The simulator's contact angles ``(N, 6)`` in the convention of the estimate (the elevation of
-    the ground tangent relative to the body x axis in the body x-z plane), and where they exist."""
-    normals = log.wheels.contact_normal  # world frame, terrain -> wheel
+    the ground tangent relative to the body x axis in the body x-z plane), and where they exist.
+
+    A wheel's contact angle exists where it touches one surface: MuJoCo reports its contact (so
+    there is a normal) and its contacts' normals agree within :data:`ONE_SURFACE_RAD`. At a step's
+    foot a wheel touches the ground and the face at once; the force-weighted mean of the two normals
+    is no wheel-ground contact angle (the paper's footnote: "the wheel-ground contact angles", one
+    per wheel and contact), and neither is an angle where only the distance says the wheel touches.
+    """
+    w = log.wheels
+    normals = w.contact_normal  # world frame, terrain -> wheel
     rot = log.truth.rotation_matrices()  # world_from_body
     n_body = np.einsum("nji,nwj->nwi", rot, normals)
-    return np.arctan2(-n_body[..., 0], n_body[..., 2]), log.wheels.in_contact
+    known = np.linalg.norm(normals, axis=-1) > 0.5
+    one_surface = w.contact_spread <= ONE_SURFACE_RAD if "contact_spread" in w else np.ones_like(known)
+    return np.arctan2(-n_body[..., 0], n_body[..., 2]), w.in_contact & known & one_surface
 
 
 def run_contact_angles(ctx: Context) -> ExperimentResult:
@@ -210,17 +224,38 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
     terrains = {"block 11.6 cm": Terrain.steps([0.116], [0.6], lengths=0.5)}
     if not ctx.quick:
         terrains["hills"] = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
-    rows = {}
+    rows, within = {}, {}
     for name, terrain in terrains.items():
-        log = Rover(terrain, seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M)
+        log = require_sound(
+            Rover(terrain, seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M),
+            f"contact angles over the {name}",
+        )
         est = odometry.run_with_contacts(log, "3d").contact_angle
         true, valid = true_contact_angles(log)
-        rows[name] = {
-            w: float(np.degrees(np.sqrt(np.mean((est[valid[:, i], i] - true[valid[:, i], i]) ** 2))))
-            for i, w in enumerate(WHEEL_NAMES)
-        }
+        # where the chassis is within its travel: the fork off its stops
+        lo, hi = log.meta["joint_ranges"]["fork"]
+        fork = log.diagnostics.fork_true
+        free = (fork > lo + 0.01) & (fork < hi - 0.01)
+
+        def rms(mask: np.ndarray, i: int, est: np.ndarray = est, true: np.ndarray = true) -> float:
+            return float(np.degrees(np.sqrt(np.mean((est[mask, i] - true[mask, i]) ** 2))))
+
+        rows[name] = {w: rms(valid[:, i], i) for i, w in enumerate(WHEEL_NAMES)}
+        within[name] = {w: rms(valid[:, i] & free, i) for i, w in enumerate(WHEEL_NAMES)}
+        within[name]["fork_on_a_stop"] = float(1.0 - free.mean())
     text = "; ".join(f"{n}: " + ", ".join(f"{w} {v:.1f}°" for w, v in r.items()) for n, r in rows.items())
-    return ExperimentResult({"rms_deg": rows}, [], [], notes=f"Contact-angle RMS error per wheel (goal: 5°): {text}.")
+    text_free = "; ".join(
+        f"{n} (fork on a stop {r['fork_on_a_stop']:.0%} of the time): "
+        + ", ".join(f"{w} {r[w]:.1f}°" for w in WHEEL_NAMES)
+        for n, r in within.items()
+    )
+    return ExperimentResult(
+        {"rms_deg": rows, "rms_deg_fork_off_its_stops": within},
+        [],
+        [],
+        notes=f"Contact-angle RMS error per wheel where the wheel touches one surface (goal: 5°): {text}. "
+        f"With the fork off its stops as well: {text_free}.",
+    )
 
 
 register(

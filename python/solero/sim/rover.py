@@ -444,8 +444,8 @@ class Rover:
         soft contact can carry no force for a step while the wheel still touches (measured on
         rocks: every wheel "lost" by the force alone was within 0.01 mm of the ground or into
         it). The point and the normal are the normal-force-weighted means over the wheel's
-        contacts (the plain means when it carries no force; straight up when only the distance
-        says it touches)."""
+        contacts (the plain means when it carries no force); when only the distance says it
+        touches, the point is the nearest point and the normal is zero (unknown)."""
         m, d = self.model, self.data
         force = np.zeros(6)
         point = np.zeros((6, 3))
@@ -453,6 +453,7 @@ class Rover:
         count = np.zeros(6)
         point_plain = np.zeros((6, 3))
         normal_plain = np.zeros((6, 3))
+        normals: list[list[np.ndarray]] = [[] for _ in range(6)]
         f6 = np.zeros(6)
         for i in range(d.ncon):
             c = d.contact[i]
@@ -468,6 +469,7 @@ class Rover:
             count[w] += 1
             point_plain[w] += c.pos
             normal_plain[w] += n
+            normals[w].append(n.copy())
         in_contact = count > 0
         # A wheel the collider reports no contact for may still touch: MuJoCo's heightfield
         # collider can miss a wheel that is into the ground by a tenth of a millimetre. Ask for
@@ -482,14 +484,23 @@ class Rover:
                 point[w] = self._fromto[3:] if gap >= 0 else self._fromto[:3]
                 count[w] = 1
                 point_plain[w] = point[w]
-                normal_plain[w] = np.array([0.0, 0.0, 1.0])  # direction unknown without a contact
+                # no contact, no normal: left zero (the log says "touching, direction unknown")
         loaded = force > 1e-6
         point[loaded] /= force[loaded, None]
         unloaded = in_contact & ~loaded
         point[unloaded] = point_plain[unloaded] / count[unloaded, None]
         normal[unloaded] = normal_plain[unloaded]
         nn = np.linalg.norm(normal, axis=1)
-        normal[in_contact] /= nn[in_contact, None]
+        known = in_contact & (nn > 0)
+        normal[known] /= nn[known, None]
+        # How far apart the wheel's contact normals are (rad): 0 on one surface; large where the
+        # wheel touches two at once (the ground and a step's face), where no one contact angle
+        # describes the ground under it.
+        spread = np.zeros(6)
+        for w in range(6):
+            if len(normals[w]) > 1:
+                ns = np.array(normals[w])
+                spread[w] = float(np.arccos(np.clip(np.min(ns @ ns.T), -1.0, 1.0)))
         # Slip: rim speed against the wheel centre's speed along the rolling direction.
         slip = np.zeros(6)
         vel = self._vel6
@@ -510,6 +521,7 @@ class Rover:
             "in_contact": in_contact,
             "contact_point": point,
             "contact_normal": normal,
+            "contact_spread": spread,
         }
 
     def _loop_errors(self) -> tuple[float, float]:
