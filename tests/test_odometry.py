@@ -167,3 +167,23 @@ def test_full_3d_goal_error_is_within_twice_the_papers_on_every_axis(tmp_path):
     for axis, paper in (("x", "x"), ("y", "y"), ("z", "z"), ("yaw_pct", "yaw")):
         assert r[axis] <= 2 * PAPER_FULL_3D[paper], (axis, r[axis])
     assert result.claims[0].holds
+
+
+def test_3d_odometry_on_random_ground_beats_the_standard_z_profile_within_twice_the_papers_goal_error():
+    # Issue #16: ground no experiment was tuned on (Terrain.random, six seeds at its defaults, an
+    # S-bend of 3 m). The paper's Fig. 4 numbers, twice each: εx 2.8 %, εy 4 %, εz 5.6 %.
+    from solero.experiments.odometry import PAPER_FULL_3D, random_ground_run
+
+    rows = [random_ground_run(seed) for seed in range(6)]
+    for r in rows:
+        print(
+            f"seed {r['seed']}: z RMS 3D {r['3d']['z_rms_m'] * 1e3:.1f} / standard {r['standard']['z_rms_m'] * 1e3:.1f} mm, "
+            f"3D goal εx {r['3d']['x']:.2f} εy {r['3d']['y']:.2f} εz {r['3d']['z']:.2f} %, εψ {r['3d']['yaw']:.1f}°, "
+            f"beyond the travel {r['beyond_travel']:.0%}"
+        )
+    assert all(r["outcome"] == "reached" for r in rows)
+    better = np.mean([r["3d"]["z_rms_m"] < r["standard"]["z_rms_m"] for r in rows])
+    assert better >= 0.8
+    for r in rows:
+        for axis in ("x", "y", "z"):
+            assert r["3d"][axis] <= 2 * PAPER_FULL_3D[axis], (r["seed"], axis, r["3d"][axis])

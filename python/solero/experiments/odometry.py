@@ -258,6 +258,73 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
     )
 
 
+#: The random-ground family's path: an S-bend through the generator's corridor (heading changes of
+#: about ±28°), 3 m; each surface is ``Terrain.random(seed)`` at its defaults.
+RANDOM_GROUND_WAYPOINTS = [(1.0, 0.0), (2.0, 0.25), (3.0, 0.0)]
+RANDOM_GROUND_SEEDS = 10
+
+
+def random_ground_run(seed: int) -> dict:
+    """One run of the random-ground family: both odometries over ``Terrain.random(seed)`` along
+    :data:`RANDOM_GROUND_WAYPOINTS` (sensor-noise seed = terrain seed). Returns per method the z
+    profile RMS (m) and the goal errors (%, yaw in degrees), and the run's contact report."""
+    from ..sim import contact_report
+
+    log = require_sound(
+        Rover(Terrain.random(seed), seed=seed).drive(RANDOM_GROUND_WAYPOINTS, speed=0.1, run_out=RUN_OUT_M),
+        f"random ground seed {seed}",
+    )
+    row: dict = {"seed": seed, "outcome": log.meta["outcome"]}
+    for method in ("3d", "standard"):
+        tr = odometry.run(log, method)
+        _, e = ev.position_errors(tr, log.truth)
+        g = ev.goal_error(tr, log.truth)
+        row[method] = {
+            "z_rms_m": float(np.sqrt(np.mean(e[:, 2] ** 2))),
+            **{k: float(g[k]) for k in ("x", "y", "z", "yaw", "path_length")},
+        }
+    report = contact_report(log)
+    row["six_wheels"] = report.six_wheels
+    row["beyond_travel"] = report.beyond_travel_fraction
+    return row
+
+
+def run_random_ground(ctx: Context) -> ExperimentResult:
+    """3D-Odometry on ground no experiment was tuned on (issue #16): the random-heightfield family."""
+    seeds = [ctx.seed + k for k in range(2 if ctx.quick else RANDOM_GROUND_SEEDS)]
+    rows = [random_ground_run(s) for s in seeds]
+    done = [r for r in rows if r["outcome"] == "reached"]
+    z_better = [r["3d"]["z_rms_m"] < r["standard"]["z_rms_m"] for r in done]
+    within = [all(r["3d"][a] <= 2 * PAPER_FULL_3D[a] for a in ("x", "y", "z")) for r in done]
+    worst = {a: max(r["3d"][a] for r in done) for a in ("x", "y", "z", "yaw")} if done else {}
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.plot(seeds, [r["standard"]["z_rms_m"] * 1e3 for r in rows], "o", color="tab:red", label="standard")
+    ax.plot(seeds, [r["3d"]["z_rms_m"] * 1e3 for r in rows], "o", color="tab:green", label="3D-Odometry")
+    ax.set_xlabel("Terrain.random seed")
+    ax.set_ylabel("z profile RMS error [mm]")
+    ax.legend(fontsize=8)
+    figure = ctx.save_figure(fig, "odometry_random_ground", dpi=100)
+    notes = (
+        f"Random ground (Terrain.random seeds {seeds[0]}-{seeds[-1]}, defaults; S-bend {RANDOM_GROUND_WAYPOINTS}, "
+        f"0.1 m/s; {len(done)} of {len(rows)} runs reached the goal): 3D-Odometry's z profile better than the "
+        f"standard method's in {sum(z_better)} of {len(done)}; its goal error within twice the paper's on x, y and z in "
+        f"{sum(within)} of {len(done)} (worst εx {worst.get('x', float('nan')):.2f} %, εy {worst.get('y', float('nan')):.2f} %, "
+        f"εz {worst.get('z', float('nan')):.2f} %, εψ {worst.get('yaw', float('nan')):.1f}°); the front wheel beyond the "
+        f"fork's travel in {np.mean([r['beyond_travel'] for r in rows]):.0%} of the cycles on average (contact_report)."
+    )
+    metrics = {"runs": rows, "z_better": int(sum(z_better)), "within_twice_paper": int(sum(within)), "n": len(done)}
+    return ExperimentResult(metrics, [], [figure], notes=notes)
+
+
+register(
+    Experiment(
+        "odometry_random_ground",
+        "Sect. 3 (issue #16)",
+        "3D-Odometry against the standard method on seeded random heightfields",
+        run_random_ground,
+        {"seeds": RANDOM_GROUND_SEEDS, "waypoints": RANDOM_GROUND_WAYPOINTS, "quick": {"seeds": 2}},
+    )
+)
 register(
     Experiment(
         "odometry_contact_angles",

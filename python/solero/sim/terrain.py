@@ -372,12 +372,18 @@ class Terrain:
         x in [x0, x1] and |y| <= width / 2, along the +x axis from the start where the experiments
         drive; within ``flat_start`` (m) of the origin the ground is level (the start pose).
 
-        Dips within the chassis' travel, by construction: a pit is at most ``pit_depth`` deep, and
-        ``pit_depth`` may not exceed :data:`DIP_TRAVEL_M` (0.05 m, under the fork's 0.054 m downward
-        travel below the nominal pose, the smallest wheel drop the suspension allows); the bowls'
-        floors curve less than the wheel (curvature ``4 depth / radius^2`` <= 1 / 0.058 m at the
-        limits), so a wheel reaches the bottom of every pit. ``description["features"]`` lists every
-        ridge and pit drawn (centre, size, depth) and ``description["max_dip"]`` the deepest pit.
+        Dips and the chassis' travel: each pit alone is within it by construction: at most
+        ``pit_depth`` deep, and ``pit_depth`` may not exceed :data:`DIP_TRAVEL_M` (0.05 m, under the
+        fork's 0.054 m downward travel below the nominal pose, the smallest wheel drop the
+        suspension allows); the bowls' floors curve less than the wheel (curvature
+        ``4 depth / radius^2`` <= 1 / 0.058 m at the limits), so a wheel reaches the bottom of every
+        pit. Combined, the parts can still ask more of the front wheel than its drop: a pit in a
+        hollow of the hills, the back of a ridge under the bogies, a downward crease (the front
+        wheel leads the bogies by 0.27 m). Measured on a straight 3 m drive at the defaults, 6 of
+        seeds 0-9 have such stretches (2-26 % of the cycles, the front wheel hanging on the fork's
+        lower stop); :func:`solero.sim.contact_report` on a run says where. ``description
+        ["features"]`` lists every ridge and pit drawn (centre, size, depth) and
+        ``description["max_dip"]`` the deepest pit.
 
         Args:
             seed: random seed (an integer >= 0).
