@@ -379,8 +379,8 @@ class Terrain:
         ``4 depth / radius^2`` <= 1 / 0.058 m at the limits), so a wheel reaches the bottom of every
         pit. Combined, the parts can still ask more of the front wheel than its drop: a pit in a
         hollow of the hills, the back of a ridge under the bogies, a downward crease (the front
-        wheel leads the bogies by 0.27 m). Measured on a straight 3 m drive at the defaults, 6 of
-        seeds 0-9 have such stretches (2-26 % of the cycles, the front wheel hanging on the fork's
+        wheel leads the bogies by 0.27 m). Measured on a straight 3 m drive at the defaults, 8 of
+        seeds 0-9 have such stretches (1-21 % of the cycles, the front wheel hanging on the fork's
         lower stop); :func:`solero.sim.contact_report` on a run says where. ``description
         ["features"]`` lists every ridge and pit drawn (centre, size, depth) and
         ``description["max_dip"]`` the deepest pit.
