@@ -140,3 +140,12 @@ def test_outcomes_and_bad_run_arguments_are_refused_by_name():
         with pytest.raises(InputError, match="goal_tolerance"):
             rover.drive([(1.0, 0.0)], goal_tolerance=bad)
     assert set(OUTCOMES) >= {"reached", "timeout", "stalled", "left_terrain", "tipped_over", "missed_goal"}
+
+
+def test_a_run_that_studies_a_stall_can_turn_the_stall_halt_off():
+    wall = Terrain.steps([0.4], [0.5], lengths=1.0)
+    log = Rover(wall, seed=0, stall_s=None).drive([(1.5, 0.0)], speed=0.1, timeout=20.0)
+    assert log.meta["outcome"] == "timeout" and log.truth.t[-1] > 19.0
+    for bad in (0.0, -1.0, True, "10"):
+        with pytest.raises(InputError, match="stall_s"):
+            Rover(Terrain.flat(), stall_s=bad)

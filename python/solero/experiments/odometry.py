@@ -45,8 +45,11 @@ def run_sharp_edges(ctx: Context) -> ExperimentResult:
     for h in heights:
         runs = []
         for seed in seeds:
-            log = Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=seed).drive(
-                [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
+            log = require_sound(
+                Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=seed).drive(
+                    [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
+                ),
+                f"sharp edges, {h * 100:.1f} cm block, seed {seed}",
             )
             run = {"seed": seed, "completed": log.meta["completed"]}
             trajs = {}
@@ -116,7 +119,10 @@ FULL_3D_OTHER_TERRAINS = 5  # hills drawn with the next seeds: how far the one r
 
 def _full_3d_run(terrain_seed: int, seed: int) -> tuple[object, dict[str, dict[str, float]], dict[str, object]]:
     terrain = Terrain.hills(seed=terrain_seed, amplitude=0.05, wavelength=0.8, size=6.0)
-    log = Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M)
+    log = require_sound(
+        Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M),
+        f"full 3D over Terrain.hills(seed={terrain_seed})",
+    )
     trajs = {method: odometry.run(log, method) for method in ("3d", "standard")}
     res = {}
     for method, tr in trajs.items():

@@ -28,7 +28,16 @@ from .. import WHEEL_NAMES, traction
 from ..log import SensorLog
 from ..sim import Rover, Terrain
 from ..sim.control import PurePursuit
-from . import ClaimResult, Context, Experiment, ExperimentResult, UnsoundRunError, register, sound_run
+from . import (
+    ClaimResult,
+    Context,
+    Experiment,
+    ExperimentResult,
+    UnsoundRunError,
+    register,
+    require_sound,
+    sound_run,
+)
 
 FRICTIONS = (1.0, 0.8, 0.6, 0.4, 0.3)
 VALID_DISTANCE_M = 0.1  # the paper's validity rule: final positions within 0.1 m
@@ -535,7 +544,7 @@ def run_climbing(ctx: Context) -> ExperimentResult:
 def run_timing(ctx: Context) -> ExperimentResult:
     """S4.online: the optimiser's time per cycle in the control loop against the 50 Hz period."""
     rover = Rover(surface("hills", 0.8, ctx.seed), controller="predictive", seed=ctx.seed)
-    rover.drive([(0.6 if ctx.quick else 2.0, 0.0)], speed=0.1, timeout=40)
+    log = require_sound(rover.drive([(0.6 if ctx.quick else 2.0, 0.0)], speed=0.1, timeout=40), "optimiser timing run")
     t = np.asarray(rover.controller.solve_times) * 1e6
     period_us = 1e6 / rover.controller.rate_hz
     med, p95 = float(np.median(t)), float(np.percentile(t, 95))
@@ -543,11 +552,13 @@ def run_timing(ctx: Context) -> ExperimentResult:
         "S4.online",
         f"optimiser (Rust, clarabel) median {med:.0f} µs, 95th percentile {p95:.0f} µs per cycle, "
         f"{med / period_us * 100:.1f} % of the {period_us / 1000:.0f} ms control period",
-        bool(p95 < 0.25 * period_us),
+        bool(p95 < 0.25 * period_us) if log.meta["completed"] else None,
         "Predictive controller over hills at 0.1 m/s; holds when the 95th percentile is under a quarter of "
-        "the control period. benches/bench_traction.py measures the same against scipy.",
+        "the control period (judged on a drive that reached its goal). benches/bench_traction.py measures the "
+        "same against scipy.",
     )
-    return ExperimentResult({"median_us": med, "p95_us": p95, "cycles": int(t.size)}, [claim], [])
+    metrics = {"median_us": med, "p95_us": p95, "cycles": int(t.size), "completed": bool(log.meta["completed"])}
+    return ExperimentResult(metrics, [claim], [])
 
 
 register(

@@ -22,7 +22,7 @@ from .. import evaluate as ev
 from .. import odometry, vision
 from ..reference import opencv_vme
 from ..sim import Rover, Terrain
-from . import ClaimResult, Context, Experiment, ExperimentResult, register
+from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
 
 
 def _drift(traj, truth) -> float:
@@ -34,8 +34,10 @@ def _drift(traj, truth) -> float:
 
 def _case(terrain, waypoints, seed: int) -> dict:
     rover = Rover(terrain, stereo=True, seed=seed)
-    log = rover.drive(waypoints, speed=0.1, timeout=90)
-    rover.close()
+    try:
+        log = require_sound(rover.drive(waypoints, speed=0.1, timeout=90), f"VME run along {waypoints}")
+    finally:
+        rover.close()
     res = vision.run(log)
     ref, _ = opencv_vme.run(log)
     truth = log.truth.interpolate(log.stereo.t)

@@ -213,6 +213,8 @@ class Rover:
         timestep: physics step, s (default: the model's).
         image_size: ``(width, height)`` of the stereo images, pixels.
         camera_tilt: tilt of the stereo head from its nominal 25° down, radians (positive: further down).
+        stall_s: the run halts as ``"stalled"`` once nothing has moved :data:`STALL_MOTION_M` for this
+            long with a speed commanded, s (None: never; for a run that studies a stall itself).
 
     Raises:
         InputError: an unknown controller, a start off the terrain, rates that do not divide the
@@ -233,6 +235,7 @@ class Rover:
         timestep: float | None = None,
         image_size: tuple[int, int] = (640, 480),
         camera_tilt: float = 0.0,
+        stall_s: float | None = STALL_WINDOW_S,
     ) -> None:
         if not isinstance(terrain, Terrain):
             raise InputError(f"terrain: expected a solero.sim.Terrain, got {type(terrain).__name__}")
@@ -263,6 +266,14 @@ class Rover:
             )
         self.image_size = (w, h)
         self.camera_tilt = float(camera_tilt)
+        if stall_s is not None and not (
+            isinstance(stall_s, numbers.Real)
+            and not isinstance(stall_s, bool)
+            and math.isfinite(stall_s)
+            and stall_s > 0
+        ):
+            raise InputError(f"stall_s: expected a duration > 0 s or None, got {stall_s!r}")
+        self.stall_s = None if stall_s is None else float(stall_s)
         self._renderer = StereoRenderer(self.model, CAMERAS, w, h) if self.stereo else None
         self._ids()
         self.reset()
@@ -695,20 +706,21 @@ class Rover:
                 f"tipped over at t = {t:.2f} s: roll {math.degrees(roll):.0f}°, pitch {math.degrees(pitch):.0f}° "
                 f"(limit {math.degrees(TIP_LIMIT_RAD):.0f}°)"
             )
-        if abs(self._command[0]) < 1e-6:
+        if abs(self._command[0]) < 1e-6 or self.stall_s is None:
             self._motion.clear()  # standing still on purpose is no stall
             return None
         points = np.vstack([o, centres])
         self._motion.append((t, points.copy()))
-        while len(self._motion) > 1 and t - self._motion[1][0] >= STALL_WINDOW_S:
+        window = self.stall_s
+        while len(self._motion) > 1 and t - self._motion[1][0] >= window:
             self._motion.popleft()
         t0, p0 = self._motion[0]
-        if t - t0 >= STALL_WINDOW_S:
+        if t - t0 >= window:
             moved = float(np.max(np.linalg.norm(points - p0, axis=1)))
             if moved < STALL_MOTION_M:
                 return "stalled", (
                     f"stalled at ({o[0]:.2f}, {o[1]:.2f}) m, t = {t:.2f} s: nothing moved {STALL_MOTION_M * 100:.0f} cm "
-                    f"in {STALL_WINDOW_S:g} s (at most {moved * 1000:.0f} mm)"
+                    f"in {window:g} s (at most {moved * 1000:.0f} mm)"
                 )
         return None
 
