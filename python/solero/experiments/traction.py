@@ -72,21 +72,12 @@ def _wheel_forces(rover: Rover) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The contact forces on each wheel ``(6, 3)`` (world frame, N), their normal-force-weighted
     contact normals ``(6, 3)`` (MuJoCo's; the net force's direction is not the normal, traction
     tilts it) and which wheels touch."""
-    m, d = rover.model, rover.data
     force = np.zeros((6, 3))
     normals = np.zeros((6, 3))
     in_contact = np.zeros(6, bool)
-    f6 = np.zeros(6)
-    for i in range(d.ncon):
-        c = d.contact[i]
-        w = rover._geom_to_wheel.get(int(c.geom1), rover._geom_to_wheel.get(int(c.geom2)))
-        if w is None:
-            continue
-        mujoco.mj_contactForce(m, d, i, f6)
-        frame = c.frame.reshape(3, 3)
-        sign = 1.0 if int(c.geom2) == rover._wheel_geoms[w] else -1.0  # force on the wheel
-        force[w] += sign * (frame.T @ f6[:3])
-        normals[w] += max(f6[0], 0.0) * sign * c.frame[:3]
+    for w, _, n, f, fn in rover.wheel_contacts():
+        force[w] += f
+        normals[w] += fn * n
         in_contact[w] = True
     return force, normals, in_contact
 

@@ -446,6 +446,22 @@ class Rover:
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise SimulationError(f"the physics diverged at t = {d.time - self._t0:.3f} s (bad accelerations)")
 
+    def wheel_contacts(self):
+        """MuJoCo's contacts of the wheels with the ground in the current state, one tuple each:
+        ``(wheel index, point (3,), normal (3,) from the ground to the wheel, force on the wheel (3,),
+        normal force >= 0)``, world frame, metres and newtons (simulator truth)."""
+        m, d = self.model, self.data
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            w = self._geom_to_wheel.get(int(c.geom1), self._geom_to_wheel.get(int(c.geom2)))
+            if w is None:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            sign = 1.0 if int(c.geom2) == self._wheel_geoms[w] else -1.0  # terrain -> wheel
+            frame = c.frame.reshape(3, 3)
+            yield w, c.pos.copy(), sign * frame[0], sign * (frame.T @ f6[:3]), max(float(f6[0]), 0.0)
+
     def _wheel_contacts(self) -> dict[str, np.ndarray]:
         """Per wheel: normal force (N, the sum over its contacts), whether it touches the ground,
         the contact point and the contact normal (terrain to wheel, world frame), and slip.
@@ -465,22 +481,14 @@ class Rover:
         point_plain = np.zeros((6, 3))
         normal_plain = np.zeros((6, 3))
         normals: list[list[np.ndarray]] = [[] for _ in range(6)]
-        f6 = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            w = self._geom_to_wheel.get(int(c.geom1), self._geom_to_wheel.get(int(c.geom2)))
-            if w is None:
-                continue
-            mujoco.mj_contactForce(m, d, i, f6)
-            fn = max(float(f6[0]), 0.0)
-            n = c.frame[:3] * (1.0 if int(c.geom2) == self._wheel_geoms[w] else -1.0)  # terrain -> wheel
+        for w, pos, n, _, fn in self.wheel_contacts():
             force[w] += fn
-            point[w] += fn * c.pos
+            point[w] += fn * pos
             normal[w] += fn * n
             count[w] += 1
-            point_plain[w] += c.pos
+            point_plain[w] += pos
             normal_plain[w] += n
-            normals[w].append(n.copy())
+            normals[w].append(n)
         in_contact = count > 0
         # A wheel the collider reports no contact for may still touch: MuJoCo's heightfield
         # collider can miss a wheel that is into the ground by a tenth of a millimetre. Ask for
