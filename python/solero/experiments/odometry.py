@@ -21,13 +21,13 @@ import numpy as np
 from .. import evaluate as ev
 from .. import odometry
 from ..sim import Rover, Terrain
-from . import ClaimResult, Context, Experiment, ExperimentResult, register
+from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
 
 PAPER_FULL_3D = {"x": 1.4, "y": 2.0, "z": 2.8, "yaw": 4.0}
 
 
 def _profile_rms(traj, truth) -> dict[str, float]:
-    e = traj.positions - truth.positions
+    _, e = ev.position_errors(traj, truth)
     return {"x": float(np.sqrt(np.mean(e[:, 0] ** 2))), "z": float(np.sqrt(np.mean(e[:, 2] ** 2)))}
 
 
@@ -45,8 +45,11 @@ def run_sharp_edges(ctx: Context) -> ExperimentResult:
     for h in heights:
         runs = []
         for seed in seeds:
-            log = Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=seed).drive(
-                [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
+            log = require_sound(
+                Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=seed).drive(
+                    [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
+                ),
+                f"sharp edges, {h * 100:.1f} cm block, seed {seed}",
             )
             run = {"seed": seed, "completed": log.meta["completed"]}
             trajs = {}
@@ -116,7 +119,10 @@ FULL_3D_OTHER_TERRAINS = 5  # hills drawn with the next seeds: how far the one r
 
 def _full_3d_run(terrain_seed: int, seed: int) -> tuple[object, dict[str, dict[str, float]], dict[str, object]]:
     terrain = Terrain.hills(seed=terrain_seed, amplitude=0.05, wavelength=0.8, size=6.0)
-    log = Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M)
+    log = require_sound(
+        Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M),
+        f"full 3D over Terrain.hills(seed={terrain_seed})",
+    )
     trajs = {method: odometry.run(log, method) for method in ("3d", "standard")}
     res = {}
     for method, tr in trajs.items():
@@ -194,13 +200,27 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
     return ExperimentResult(metrics, [claim], [figure])
 
 
+#: Contact normals of one wheel further apart than this touch two surfaces, rad.
+ONE_SURFACE_RAD = float(np.radians(10.0))
+
+
 def true_contact_angles(log) -> tuple[np.ndarray, np.ndarray]:
     """The simulator's contact angles ``(N, 6)`` in the convention of the estimate (the elevation of
-    the ground tangent relative to the body x axis in the body x-z plane), and where they exist."""
-    normals = log.wheels.contact_normal  # world frame, terrain -> wheel
+    the ground tangent relative to the body x axis in the body x-z plane), and where they exist.
+
+    A wheel's contact angle exists where it touches one surface: MuJoCo reports its contact (so
+    there is a normal) and its contacts' normals agree within :data:`ONE_SURFACE_RAD`. At a step's
+    foot a wheel touches the ground and the face at once; the force-weighted mean of the two normals
+    is no wheel-ground contact angle (the paper's footnote: "the wheel-ground contact angles", one
+    per wheel and contact), and neither is an angle where only the distance says the wheel touches.
+    """
+    w = log.wheels
+    normals = w.contact_normal  # world frame, terrain -> wheel
     rot = log.truth.rotation_matrices()  # world_from_body
     n_body = np.einsum("nji,nwj->nwi", rot, normals)
-    return np.arctan2(-n_body[..., 0], n_body[..., 2]), log.wheels.in_contact
+    known = np.linalg.norm(normals, axis=-1) > 0.5
+    one_surface = w.contact_spread <= ONE_SURFACE_RAD if "contact_spread" in w else np.ones_like(known)
+    return np.arctan2(-n_body[..., 0], n_body[..., 2]), w.in_contact & known & one_surface
 
 
 def run_contact_angles(ctx: Context) -> ExperimentResult:
@@ -210,19 +230,107 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
     terrains = {"block 11.6 cm": Terrain.steps([0.116], [0.6], lengths=0.5)}
     if not ctx.quick:
         terrains["hills"] = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
-    rows = {}
+    rows, within = {}, {}
     for name, terrain in terrains.items():
-        log = Rover(terrain, seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M)
+        log = require_sound(
+            Rover(terrain, seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M),
+            f"contact angles over the {name}",
+        )
         est = odometry.run_with_contacts(log, "3d").contact_angle
         true, valid = true_contact_angles(log)
-        rows[name] = {
-            w: float(np.degrees(np.sqrt(np.mean((est[valid[:, i], i] - true[valid[:, i], i]) ** 2))))
-            for i, w in enumerate(WHEEL_NAMES)
-        }
+        # where the chassis is within its travel: the fork off its stops
+        lo, hi = log.meta["joint_ranges"]["fork"]
+        fork = log.diagnostics.fork_true
+        free = (fork > lo + 0.01) & (fork < hi - 0.01)
+
+        def rms(mask: np.ndarray, i: int, est: np.ndarray = est, true: np.ndarray = true) -> float:
+            return float(np.degrees(np.sqrt(np.mean((est[mask, i] - true[mask, i]) ** 2))))
+
+        rows[name] = {w: rms(valid[:, i], i) for i, w in enumerate(WHEEL_NAMES)}
+        within[name] = {w: rms(valid[:, i] & free, i) for i, w in enumerate(WHEEL_NAMES)}
+        within[name]["fork_on_a_stop"] = float(1.0 - free.mean())
     text = "; ".join(f"{n}: " + ", ".join(f"{w} {v:.1f}°" for w, v in r.items()) for n, r in rows.items())
-    return ExperimentResult({"rms_deg": rows}, [], [], notes=f"Contact-angle RMS error per wheel (goal: 5°): {text}.")
+    text_free = "; ".join(
+        f"{n} (fork on a stop {r['fork_on_a_stop']:.0%} of the time): "
+        + ", ".join(f"{w} {r[w]:.1f}°" for w in WHEEL_NAMES)
+        for n, r in within.items()
+    )
+    return ExperimentResult(
+        {"rms_deg": rows, "rms_deg_fork_off_its_stops": within},
+        [],
+        [],
+        notes=f"Contact-angle RMS error per wheel where the wheel touches one surface (goal: 5°): {text}. "
+        f"With the fork off its stops as well: {text_free}.",
+    )
 
 
+#: The random-ground family's path: an S-bend through the generator's corridor (heading changes of
+#: about ±28°), 3 m; each surface is ``Terrain.random(seed)`` at its defaults.
+RANDOM_GROUND_WAYPOINTS = [(1.0, 0.0), (2.0, 0.25), (3.0, 0.0)]
+RANDOM_GROUND_SEEDS = 10
+
+
+def random_ground_run(seed: int) -> dict:
+    """One run of the random-ground family: both odometries over ``Terrain.random(seed)`` along
+    :data:`RANDOM_GROUND_WAYPOINTS` (sensor-noise seed = terrain seed). Returns per method the z
+    profile RMS (m) and the goal errors (%, yaw in degrees), and the run's contact report."""
+    from ..sim import contact_report
+
+    log = require_sound(
+        Rover(Terrain.random(seed), seed=seed).drive(RANDOM_GROUND_WAYPOINTS, speed=0.1, run_out=RUN_OUT_M),
+        f"random ground seed {seed}",
+    )
+    row: dict = {"seed": seed, "outcome": log.meta["outcome"]}
+    for method in ("3d", "standard"):
+        tr = odometry.run(log, method)
+        _, e = ev.position_errors(tr, log.truth)
+        g = ev.goal_error(tr, log.truth)
+        row[method] = {
+            "z_rms_m": float(np.sqrt(np.mean(e[:, 2] ** 2))),
+            **{k: float(g[k]) for k in ("x", "y", "z", "yaw", "path_length")},
+        }
+    report = contact_report(log)
+    row["six_wheels"] = report.six_wheels
+    row["beyond_travel"] = report.beyond_travel_fraction
+    return row
+
+
+def run_random_ground(ctx: Context) -> ExperimentResult:
+    """3D-Odometry on ground no experiment was tuned on (issue #16): the random-heightfield family."""
+    seeds = [ctx.seed + k for k in range(2 if ctx.quick else RANDOM_GROUND_SEEDS)]
+    rows = [random_ground_run(s) for s in seeds]
+    done = [r for r in rows if r["outcome"] == "reached"]
+    z_better = [r["3d"]["z_rms_m"] < r["standard"]["z_rms_m"] for r in done]
+    within = [all(r["3d"][a] <= 2 * PAPER_FULL_3D[a] for a in ("x", "y", "z")) for r in done]
+    worst = {a: max(r["3d"][a] for r in done) for a in ("x", "y", "z", "yaw")} if done else {}
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.plot(seeds, [r["standard"]["z_rms_m"] * 1e3 for r in rows], "o", color="tab:red", label="standard")
+    ax.plot(seeds, [r["3d"]["z_rms_m"] * 1e3 for r in rows], "o", color="tab:green", label="3D-Odometry")
+    ax.set_xlabel("Terrain.random seed")
+    ax.set_ylabel("z profile RMS error [mm]")
+    ax.legend(fontsize=8)
+    figure = ctx.save_figure(fig, "odometry_random_ground", dpi=100)
+    notes = (
+        f"Random ground (Terrain.random seeds {seeds[0]}-{seeds[-1]}, defaults; S-bend {RANDOM_GROUND_WAYPOINTS}, "
+        f"0.1 m/s; {len(done)} of {len(rows)} runs reached the goal): 3D-Odometry's z profile better than the "
+        f"standard method's in {sum(z_better)} of {len(done)}; its goal error within twice the paper's on x, y and z in "
+        f"{sum(within)} of {len(done)} (worst εx {worst.get('x', float('nan')):.2f} %, εy {worst.get('y', float('nan')):.2f} %, "
+        f"εz {worst.get('z', float('nan')):.2f} %, εψ {worst.get('yaw', float('nan')):.1f}°); the front wheel beyond the "
+        f"fork's travel in {np.mean([r['beyond_travel'] for r in rows]):.0%} of the cycles on average (contact_report)."
+    )
+    metrics = {"runs": rows, "z_better": int(sum(z_better)), "within_twice_paper": int(sum(within)), "n": len(done)}
+    return ExperimentResult(metrics, [], [figure], notes=notes)
+
+
+register(
+    Experiment(
+        "odometry_random_ground",
+        "Sect. 3 (issue #16)",
+        "3D-Odometry against the standard method on seeded random heightfields",
+        run_random_ground,
+        {"seeds": RANDOM_GROUND_SEEDS, "waypoints": RANDOM_GROUND_WAYPOINTS, "quick": {"seeds": 2}},
+    )
+)
 register(
     Experiment(
         "odometry_contact_angles",

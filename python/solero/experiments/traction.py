@@ -28,7 +28,16 @@ from .. import WHEEL_NAMES, traction
 from ..log import SensorLog
 from ..sim import Rover, Terrain
 from ..sim.control import PurePursuit
-from . import ClaimResult, Context, Experiment, ExperimentResult, register
+from . import (
+    ClaimResult,
+    Context,
+    Experiment,
+    ExperimentResult,
+    UnsoundRunError,
+    register,
+    require_sound,
+    sound_run,
+)
 
 FRICTIONS = (1.0, 0.8, 0.6, 0.4, 0.3)
 VALID_DISTANCE_M = 0.1  # the paper's validity rule: final positions within 0.1 m
@@ -59,17 +68,47 @@ def static_terrains() -> dict[str, Terrain]:
     return {name: make() for name, make in STATIC_TERRAINS.items()}
 
 
-def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -> dict[str, object]:
+def _wheel_forces(rover: Rover) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The contact forces on each wheel ``(6, 3)`` (world frame, N), their normal-force-weighted
+    contact normals ``(6, 3)`` (MuJoCo's; the net force's direction is not the normal, traction
+    tilts it) and which wheels touch."""
+    force = np.zeros((6, 3))
+    normals = np.zeros((6, 3))
+    in_contact = np.zeros(6, bool)
+    for w, _, n, f, fn in rover.wheel_contacts():
+        force[w] += f
+        normals[w] += fn * n
+        in_contact[w] = True
+    return force, normals, in_contact
+
+
+def static_check(
+    rover: Rover, *, hold_s: float = 1.0, variant: str = "paper", average_s: float = 0.2
+) -> dict[str, object]:
     """Holds ``rover`` still (speed 0) for ``hold_s`` seconds and evaluates ``M U - R`` with MuJoCo's
     contact forces and actuator torques in ``U`` and the true joint angles, attitude and contact
     angles in the state.
+
+    The forces and torques are averaged over the last ``average_s`` seconds of the hold: at any one
+    instant the contacts' chatter accelerates the rover by up to 0.2 % of g, which a snapshot
+    counts as a force residual.
 
     Returns a dict: ``state`` (TractionState), ``U``, ``M``, ``R``, ``residual`` (15,), and the
     largest residuals per group relative to the weight ``W``: ``force`` (N/W), ``moment``
     (N·m/(W·wheelbase)), ``wheel`` (N·m/(W·r)), ``joints`` (N·m/(W·bogie half length)).
     """
-    for _ in range(round(hold_s * rover.controller.rate_hz)):
+    cycles = round(hold_s * rover.controller.rate_hz)
+    n_avg = max(1, min(cycles, round(average_s * rover.controller.rate_hz)))
+    force = np.zeros((6, 3))
+    normals = np.zeros((6, 3))
+    torque = np.zeros(6)
+    for k in range(cycles):
         rover.step(0.0, 0.0)
+        if k >= cycles - n_avg:
+            f, nrm, in_contact = _wheel_forces(rover)
+            force += f / n_avg
+            normals += nrm / n_avg
+            torque += rover.data.actuator_force[rover._drive] / n_avg
     m, d = rover.model, rover.data
     g = rover.geometry
     body_from_world = d.xmat[rover._chassis].reshape(3, 3).T
@@ -83,23 +122,7 @@ def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -
     bogie = np.array([qpos("bogie_left"), qpos("bogie_right")])
     fork = qpos("fork_upper")
     steering = np.array([qpos("steer_front"), qpos("steer_rear")])
-    force = np.zeros((6, 3))
-    # Contact angles from the net force's normal direction is not right (traction tilts it): use
-    # MuJoCo's contact normals instead, weighted by the normal force.
-    normals = np.zeros((6, 3))
-    in_contact = np.zeros(6, bool)
-    f6 = np.zeros(6)
-    for i in range(d.ncon):
-        c = d.contact[i]
-        w = rover._geom_to_wheel.get(int(c.geom1), rover._geom_to_wheel.get(int(c.geom2)))
-        if w is None:
-            continue
-        mujoco.mj_contactForce(m, d, i, f6)
-        frame = c.frame.reshape(3, 3)
-        sign = 1.0 if int(c.geom2) == rover._wheel_geoms[w] else -1.0  # force on the wheel
-        force[w] += sign * (frame.T @ f6[:3])
-        normals[w] += max(f6[0], 0.0) * sign * c.frame[:3]
-        in_contact[w] = True
+    in_contact = np.linalg.norm(normals, axis=1) > 0
     force_b = force @ body_from_world.T
     n_b = normals @ body_from_world.T
     angle = np.zeros(6)
@@ -131,7 +154,7 @@ def static_check(rover: Rover, *, hold_s: float = 1.0, variant: str = "paper") -
         U[12], U[13] = lat[0], lat[5]
     else:
         U[12:18] = lat
-    U[n - 6 :] = d.actuator_force[rover._drive]
+    U[n - 6 :] = torque
     res = M @ U - R
     W = float(det["weight_n"])
     return {
@@ -204,7 +227,8 @@ RUN_OUT_M = 0.7  # how far past the end of the measured run the path goes (twice
 
 def drive_straight(rover: Rover, distance_m: float, speed: float = 0.1, timeout: float | None = None) -> SensorLog:
     """Drives ``rover`` along the world x axis until its centre has passed ``x = distance_m`` (or
-    ``timeout`` s) and returns the log (``meta["completed"]``: the distance was reached).
+    ``timeout`` s) and returns the log (``meta["completed"]``: the distance was reached;
+    ``meta["outcome"]``: ``"reached"``, ``"timeout"`` or the rover's halt, e.g. ``"stalled"``).
 
     The path follower aims at a point :data:`RUN_OUT_M` beyond the end, so the run ends at cruise
     speed on the straight line. Aimed at the end itself (``Rover.drive``), pure pursuit homes onto
@@ -223,8 +247,10 @@ def drive_straight(rover: Rover, distance_m: float, speed: float = 0.1, timeout:
             break
         v, k, _ = follower.command(x, y, yaw)
         rover.step(v, k)
+        if rover.halted is not None:  # stalled, off the terrain or tipped over: the log says which
+            break
     reason = f"passed x = {distance_m:g} m" if reached else f"timeout after {limit:.1f} s"
-    return rover.log(completed=reached, reason=reason)
+    return rover.log(completed=reached, reason=reason, outcome="reached" if reached else "timeout")
 
 
 SLIP_BIN_M = 0.01  # distance bin of the slip-over-distance curve (Fig. 7's axis)
@@ -284,6 +310,8 @@ def drive_cell(terrain: str, friction: float, controller: str, seed: int = 0, di
         "controller": controller,
         "seed": int(seed),
         "completed": bool(log.meta["completed"]),
+        "outcome": log.meta["outcome"],
+        "sound": sound_run(log),
         "final_x": float(pos[-1, 0]),
         "final_y": float(pos[-1, 1]),
         "distance_m": float(travelled[-1]),
@@ -314,13 +342,16 @@ def _pairs(cells: list[dict]) -> list[dict]:
             continue
         p, r = pair["predictive"], pair["reactive"]
         gap = math.hypot(p["final_x"] - r["final_x"], p["final_y"] - r["final_y"])
+        # the paper's validity rule, on runs that stayed on their terrain and on their wheels
+        sound = bool(p.get("sound", True) and r.get("sound", True))
         out.append(
             {
                 "terrain": t,
                 "friction": f,
                 "seed": s,
                 "final_gap_m": gap,
-                "valid": bool(gap < VALID_DISTANCE_M),
+                "valid": bool(gap < VALID_DISTANCE_M and sound),
+                "sound": sound,
                 "predictive_completed": p["completed"],
                 "reactive_completed": r["completed"],
                 "mean_slip": {"predictive": p["mean_slip"], "reactive": r["mean_slip"]},
@@ -341,7 +372,13 @@ def slip_claims(cells: list[dict]) -> tuple[list[ClaimResult], list[dict]]:
     text = ", ".join(
         f"{p['terrain']} μ={p['friction']:g}: {p['mean_slip']['predictive'] * 100:.2f} vs "
         f"{p['mean_slip']['reactive'] * 100:.2f} %"
-        + ("" if p["valid"] else f" (invalid, gap {p['final_gap_m']:.2f} m)")
+        + (
+            ""
+            if p["valid"]
+            else f" (invalid, gap {p['final_gap_m']:.2f} m)"
+            if p["sound"]
+            else " (invalid: a run left its terrain or tipped over)"
+        )
         for p in pairs
     )
     c1 = ClaimResult(
@@ -423,37 +460,82 @@ def run_slip(ctx: Context) -> ExperimentResult:
     return ExperimentResult({"cells": table, "pairs": pairs, "distance_m": distance}, claims, figures)
 
 
+CLIMB_HEIGHTS_CM = (6, 8, 10, 12, 14, 16, 18, 20)
+CLIMB_FRICTIONS = (0.8, 0.6)
+
+
 def run_climbing(ctx: Context) -> ExperimentResult:
-    heights = (12,) if ctx.quick else (6, 8, 10, 12, 14, 16)
-    friction = 0.8
+    """Both controllers over a ladder of blocks at each friction: the highest block each climbs
+    with every lower one climbed too (a ladder that is not monotone measures something other than
+    climbing, and is reported as such)."""
+    from .rover import monotone_climbing
+
+    heights = (8, 12) if ctx.quick else CLIMB_HEIGHTS_CM
+    frictions = (0.8,) if ctx.quick else CLIMB_FRICTIONS
     rows = []
-    for h in heights:
-        row = {"height_cm": h}
+    for friction in frictions:
+        for h in heights:
+            row = {"height_cm": h, "friction": friction}
+            for c in ("predictive", "reactive"):
+                cell = drive_cell(f"step{h}", friction, c, ctx.seed, 2.0)
+                if not cell["sound"] and cell["outcome"] != "tipped_over":
+                    raise UnsoundRunError(f"traction_climbing: {c} at {h} cm, mu {friction}: ended {cell['outcome']!r}")
+                row[c] = {
+                    "climbed": bool(cell["outcome"] == "reached" and cell["final_x"] > 1.5),
+                    "outcome": cell["outcome"],
+                    "final_x": cell["final_x"],
+                    "mean_slip": cell["mean_slip"],
+                }
+            rows.append(row)
+    summary = {}
+    for friction in frictions:
+        ladder = [r for r in rows if r["friction"] == friction]
+        summary[friction] = {}
         for c in ("predictive", "reactive"):
-            cell = drive_cell(f"step{h}", friction, c, ctx.seed, 2.0)
-            row[c] = {
-                "climbed": bool(cell["final_x"] > 1.5),
-                "final_x": cell["final_x"],
-                "mean_slip": cell["mean_slip"],
-            }
-        rows.append(row)
-    only_pred = [r["height_cm"] for r in rows if r["predictive"]["climbed"] and not r["reactive"]["climbed"]]
-    only_reac = [r["height_cm"] for r in rows if r["reactive"]["climbed"] and not r["predictive"]["climbed"]]
+            climbed = [r[c]["climbed"] for r in ladder]
+            best = 0
+            for r, ok in zip(ladder, climbed, strict=True):
+                if not ok:
+                    break
+                best = r["height_cm"]
+            summary[friction][c] = {"highest_cm": best, "monotone": monotone_climbing(climbed)}
+    # a friction's ladders are judged only when both are monotone in height
+    judged = [f for f, s in summary.items() if all(v["monotone"] for v in s.values())]
+    monotone = len(judged) == len(summary)
+    better = [f for f in judged if summary[f]["predictive"]["highest_cm"] > summary[f]["reactive"]["highest_cm"]]
+    worse = [f for f in judged if summary[f]["predictive"]["highest_cm"] < summary[f]["reactive"]["highest_cm"]]
+    text = "; ".join(
+        f"μ {f:g}: highest climbed (every lower one too) predictive {s['predictive']['highest_cm']} cm, "
+        f"reactive {s['reactive']['highest_cm']} cm"
+        + ("" if f in judged else " (not judged: a ladder is not monotone in height)")
+        for f, s in summary.items()
+    )
+    ladders = "; ".join(
+        f"μ {f:g} "
+        + ", ".join(
+            f"{r['height_cm']} cm {'Y' if r['predictive']['climbed'] else 'n'}/{'Y' if r['reactive']['climbed'] else 'n'}"
+            for r in rows
+            if r["friction"] == f
+        )
+        for f in frictions
+    )
     claim = ClaimResult(
         "S4.climbing",
-        "climbed (predictive/reactive): "
-        + ", ".join(f"{r['height_cm']} cm {r['predictive']['climbed']}/{r['reactive']['climbed']}" for r in rows)
-        + f"; only predictive: {only_pred}, only reactive: {only_reac}",
-        bool(only_pred) and not only_reac,
-        f"Terrain.steps([h], [0.8], lengths=0.6, friction={friction}), 2 m at 0.1 m/s; climbed = past x = 1.5 m.",
+        f"{text}; judged at μ {judged or 'none'}: predictive higher at {better or 'none'}, reactive higher at "
+        f"{worse or 'none'}; climbed (predictive/reactive): {ladders}; every ladder monotone in height: {monotone}",
+        (bool(better) and not worse) if judged else None,
+        f"Terrain.steps([h], [0.8], lengths=0.6) (a block: up and down again), heights {list(heights)} cm at "
+        f"μ {list(frictions)}, 2 m at 0.1 m/s; climbed = the run reached x = 2 m. Holds when predictive control "
+        "climbs higher than reactive at some friction and lower at none, over the frictions where both ladders are "
+        "monotone in height (the others are reported, not judged).",
     )
-    return ExperimentResult({"steps": rows}, [claim], [])
+    return ExperimentResult({"steps": rows, "summary": {str(k): v for k, v in summary.items()}}, [claim], [])
 
 
 def run_timing(ctx: Context) -> ExperimentResult:
     """S4.online: the optimiser's time per cycle in the control loop against the 50 Hz period."""
     rover = Rover(surface("hills", 0.8, ctx.seed), controller="predictive", seed=ctx.seed)
-    rover.drive([(0.6 if ctx.quick else 2.0, 0.0)], speed=0.1, timeout=40)
+    log = require_sound(rover.drive([(0.6 if ctx.quick else 2.0, 0.0)], speed=0.1, timeout=40), "optimiser timing run")
     t = np.asarray(rover.controller.solve_times) * 1e6
     period_us = 1e6 / rover.controller.rate_hz
     med, p95 = float(np.median(t)), float(np.percentile(t, 95))
@@ -461,11 +543,13 @@ def run_timing(ctx: Context) -> ExperimentResult:
         "S4.online",
         f"optimiser (Rust, clarabel) median {med:.0f} µs, 95th percentile {p95:.0f} µs per cycle, "
         f"{med / period_us * 100:.1f} % of the {period_us / 1000:.0f} ms control period",
-        bool(p95 < 0.25 * period_us),
+        bool(p95 < 0.25 * period_us) if log.meta["completed"] else None,
         "Predictive controller over hills at 0.1 m/s; holds when the 95th percentile is under a quarter of "
-        "the control period. benches/bench_traction.py measures the same against scipy.",
+        "the control period (judged on a drive that reached its goal). benches/bench_traction.py measures the "
+        "same against scipy.",
     )
-    return ExperimentResult({"median_us": med, "p95_us": p95, "cycles": int(t.size)}, [claim], [])
+    metrics = {"median_us": med, "p95_us": p95, "cycles": int(t.size), "completed": bool(log.meta["completed"])}
+    return ExperimentResult(metrics, [claim], [])
 
 
 register(
@@ -501,6 +585,10 @@ register(
         "Sect. 4",
         "Predictive vs reactive control on box steps",
         run_climbing,
-        {"heights_cm": [6, 8, 10, 12, 14, 16], "friction": 0.8, "quick": {"heights_cm": [12]}},
+        {
+            "heights_cm": list(CLIMB_HEIGHTS_CM),
+            "frictions": list(CLIMB_FRICTIONS),
+            "quick": {"heights_cm": [8, 12], "frictions": [0.8]},
+        },
     )
 )

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -33,6 +34,7 @@ from .model import (
     CARRIER_BOGIE,
     CARRIER_JOINTS,
     DRIVE_ACTUATORS,
+    FORK_JOINT,
     FORK_LOOP,
     MODEL_PATH,
     STEER_ACTUATORS,
@@ -44,7 +46,7 @@ from .render import StereoRenderer
 from .sensors import ImuErrors, SensorNoise, quantise
 from .terrain import Terrain
 
-__all__ = ["Rates", "Rover", "SimulationError"]
+__all__ = ["OUTCOMES", "STALL_MOTION_M", "STALL_WINDOW_S", "TIP_LIMIT_RAD", "Rates", "Rover", "SimulationError"]
 
 
 def _exp_so3(v: np.ndarray) -> np.ndarray:
@@ -66,6 +68,35 @@ def _log_so3(r: np.ndarray) -> np.ndarray:
 
 class SimulationError(SoleroError, RuntimeError):
     """The simulation cannot go on: the physics diverged or the controller returned garbage."""
+
+
+#: How a run ended (``log.meta["outcome"]``). The last three are halts: the simulator stops the run
+#: itself, whoever drives it (:meth:`Rover.drive`, :meth:`Rover.run` or a loop of :meth:`Rover.step`).
+OUTCOMES: tuple[str, ...] = (
+    "reached",  # the goal of the run was reached (completed)
+    "ran",  # a command stream ran for its duration, or the caller's own loop ended (completed)
+    "timeout",  # the time limit came first
+    "missed_goal",  # the path follower passed the goal without reaching it
+    "stalled",  # halt: driving was commanded but the rover did not move (STALL_WINDOW_S, STALL_MOTION_M)
+    "left_terrain",  # halt: a wheel centre left the terrain's extent, or the rover fell below it
+    "tipped_over",  # halt: roll or pitch beyond TIP_LIMIT_RAD
+)
+#: Roll or pitch (Z-Y-X, rad) past which the rover has tipped over: 1.4 rad (80°), the attitude
+#: beyond which the predictive controller finds no static equilibrium either. Sideways it is far
+#: past the rover's static stability (atan(0.182 / 0.153) = 50°: the bogie wheels' half track over
+#: the centre of mass height, models/solero.xml); nose down it clears the 57° that a rover reaches,
+#: and recovers from, coming down off a 17.4 cm block.
+TIP_LIMIT_RAD = 1.4
+#: A run stalls when, with a speed commanded throughout, neither O nor any wheel centre has moved
+#: STALL_MOTION_M over the last STALL_WINDOW_S (net displacement: rocking in place is a stall; a
+#: front wheel creeping up a step face is not).
+STALL_WINDOW_S = 10.0
+STALL_MOTION_M = 0.02
+#: A wheel this close to the ground touches it, m (a tenth of a millimetre: MuJoCo's soft contacts
+#: sink the wheels 0.1-0.4 mm into the ground under load).
+TOUCH_M = 1e-4
+#: How far below the terrain's lowest point O may be before the rover has fallen off it, m.
+FALL_DEPTH_M = 0.3
 
 
 @dataclass(frozen=True)
@@ -182,6 +213,8 @@ class Rover:
         timestep: physics step, s (default: the model's).
         image_size: ``(width, height)`` of the stereo images, pixels.
         camera_tilt: tilt of the stereo head from its nominal 25° down, radians (positive: further down).
+        stall_s: the run halts as ``"stalled"`` once nothing has moved :data:`STALL_MOTION_M` for this
+            long with a speed commanded, s (None: never; for a run that studies a stall itself).
 
     Raises:
         InputError: an unknown controller, a start off the terrain, rates that do not divide the
@@ -202,6 +235,7 @@ class Rover:
         timestep: float | None = None,
         image_size: tuple[int, int] = (640, 480),
         camera_tilt: float = 0.0,
+        stall_s: float | None = STALL_WINDOW_S,
     ) -> None:
         if not isinstance(terrain, Terrain):
             raise InputError(f"terrain: expected a solero.sim.Terrain, got {type(terrain).__name__}")
@@ -232,6 +266,14 @@ class Rover:
             )
         self.image_size = (w, h)
         self.camera_tilt = float(camera_tilt)
+        if stall_s is not None and not (
+            isinstance(stall_s, numbers.Real)
+            and not isinstance(stall_s, bool)
+            and math.isfinite(stall_s)
+            and stall_s > 0
+        ):
+            raise InputError(f"stall_s: expected a duration > 0 s or None, got {stall_s!r}")
+        self.stall_s = None if stall_s is None else float(stall_s)
         self._renderer = StereoRenderer(self.model, CAMERAS, w, h) if self.stereo else None
         self._ids()
         self.reset()
@@ -308,6 +350,14 @@ class Rover:
         self._bogie_q = np.array([m.jnt_qposadr[ident(mujoco.mjtObj.mjOBJ_JOINT, j)] for j in BOGIE_JOINTS])
         self._carrier_q = np.array([m.jnt_qposadr[ident(mujoco.mjtObj.mjOBJ_JOINT, j)] for j in CARRIER_JOINTS])
         self._fork_eq = ident(mujoco.mjtObj.mjOBJ_EQUALITY, FORK_LOOP)
+        fork_joint = ident(mujoco.mjtObj.mjOBJ_JOINT, FORK_JOINT)
+        self._fork_q = m.jnt_qposadr[fork_joint]
+        bogie_joint = ident(mujoco.mjtObj.mjOBJ_JOINT, BOGIE_JOINTS[0])
+        #: the stops of the passive joints, rad (the suspension's travel)
+        self.joint_ranges = {
+            "fork": [float(v) for v in m.jnt_range[fork_joint]],
+            "bogie": [float(v) for v in m.jnt_range[bogie_joint]],
+        }
         self._s_enc = [sensor(f"enc_{w}") for w in WHEEL_NAMES]
         self._s_bogie = [sensor("angle_bogie_left"), sensor("angle_bogie_right")]
         self._s_fork = sensor("angle_fork")
@@ -315,8 +365,11 @@ class Rover:
         self._s_gyro, self._s_accel = sensor("imu_gyro"), sensor("imu_accel")
         self._s_pos, self._s_quat = sensor("truth_pos"), sensor("truth_quat")
         self._geom_to_wheel = {int(g): i for i, g in enumerate(self._wheel_geoms)}
+        self._ground_geoms = [g for g in range(m.ngeom) if m.geom_contype[g] == 1 and m.geom_bodyid[g] == 0]
+        self._fromto = np.zeros(6)
         self._vel6 = np.zeros(6)
         self._imu_site = ident(mujoco.mjtObj.mjOBJ_SITE, "imu")
+        self._centre_sites = np.array([ident(mujoco.mjtObj.mjOBJ_SITE, f"wheel_centre_{w}") for w in WHEEL_NAMES])
 
     def reset(self) -> None:
         """Put the rover at its start pose, let it settle for 1 s (brakes on), and clear the log."""
@@ -371,6 +424,8 @@ class Rover:
         self._tick = 0
         self._last_enc: np.ndarray | None = None
         self._command = (0.0, 0.0)
+        self._halt: tuple[str, str] | None = None
+        self._motion: deque[tuple[float, np.ndarray]] = deque()
         self._calibration = self._renderer.calibration(d, self._chassis) if self._renderer else None
 
     # ---------------------------------------------------------------------------------- sensing
@@ -391,11 +446,11 @@ class Rover:
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise SimulationError(f"the physics diverged at t = {d.time - self._t0:.3f} s (bad accelerations)")
 
-    def _wheel_contacts(self) -> dict[str, np.ndarray]:
+    def wheel_contacts(self):
+        """MuJoCo's contacts of the wheels with the ground in the current state, one tuple each:
+        ``(wheel index, point (3,), normal (3,) from the ground to the wheel, force on the wheel (3,),
+        normal force >= 0)``, world frame, metres and newtons (simulator truth)."""
         m, d = self.model, self.data
-        force = np.zeros(6)
-        point = np.zeros((6, 3))
-        normal = np.zeros((6, 3))
         f6 = np.zeros(6)
         for i in range(d.ncon):
             c = d.contact[i]
@@ -403,15 +458,68 @@ class Rover:
             if w is None:
                 continue
             mujoco.mj_contactForce(m, d, i, f6)
-            fn = max(float(f6[0]), 0.0)
-            n = c.frame[:3] * (1.0 if int(c.geom2) == self._wheel_geoms[w] else -1.0)  # terrain -> wheel
+            sign = 1.0 if int(c.geom2) == self._wheel_geoms[w] else -1.0  # terrain -> wheel
+            frame = c.frame.reshape(3, 3)
+            yield w, c.pos.copy(), sign * frame[0], sign * (frame.T @ f6[:3]), max(float(f6[0]), 0.0)
+
+    def _wheel_contacts(self) -> dict[str, np.ndarray]:
+        """Per wheel: normal force (N, the sum over its contacts), whether it touches the ground,
+        the contact point and the contact normal (terrain to wheel, world frame), and slip.
+
+        A wheel is *in contact* when it touches the ground: MuJoCo reports a contact between the
+        two, or their distance is at most :data:`TOUCH_M`, whatever the force at that instant. A
+        soft contact can carry no force for a step while the wheel still touches (measured on
+        rocks: every wheel "lost" by the force alone was within 0.01 mm of the ground or into
+        it). The point and the normal are the normal-force-weighted means over the wheel's
+        contacts (the plain means when it carries no force); when only the distance says it
+        touches, the point is the nearest point and the normal is zero (unknown)."""
+        m, d = self.model, self.data
+        force = np.zeros(6)
+        point = np.zeros((6, 3))
+        normal = np.zeros((6, 3))
+        count = np.zeros(6)
+        point_plain = np.zeros((6, 3))
+        normal_plain = np.zeros((6, 3))
+        normals: list[list[np.ndarray]] = [[] for _ in range(6)]
+        for w, pos, n, _, fn in self.wheel_contacts():
             force[w] += fn
-            point[w] += fn * c.pos
+            point[w] += fn * pos
             normal[w] += fn * n
-        in_contact = force > 1e-6
-        point[in_contact] /= force[in_contact, None]
+            count[w] += 1
+            point_plain[w] += pos
+            normal_plain[w] += n
+            normals[w].append(n)
+        in_contact = count > 0
+        # A wheel the collider reports no contact for may still touch: MuJoCo's heightfield
+        # collider can miss a wheel that is into the ground by a tenth of a millimetre. Ask for
+        # the distance (only then: it costs a fifth of a control cycle for six wheels).
+        for w in np.flatnonzero(~in_contact):
+            gap = min(
+                mujoco.mj_geomDistance(m, d, int(self._wheel_geoms[w]), g, 2 * TOUCH_M, self._fromto)
+                for g in self._ground_geoms
+            )
+            if gap <= TOUCH_M:
+                in_contact[w] = True
+                point[w] = self._fromto[3:] if gap >= 0 else self._fromto[:3]
+                count[w] = 1
+                point_plain[w] = point[w]
+                # no contact, no normal: left zero (the log says "touching, direction unknown")
+        loaded = force > 1e-6
+        point[loaded] /= force[loaded, None]
+        unloaded = in_contact & ~loaded
+        point[unloaded] = point_plain[unloaded] / count[unloaded, None]
+        normal[unloaded] = normal_plain[unloaded]
         nn = np.linalg.norm(normal, axis=1)
-        normal[in_contact] /= nn[in_contact, None]
+        known = in_contact & (nn > 0)
+        normal[known] /= nn[known, None]
+        # How far apart the wheel's contact normals are (rad): 0 on one surface; large where the
+        # wheel touches two at once (the ground and a step's face), where no one contact angle
+        # describes the ground under it.
+        spread = np.zeros(6)
+        for w in range(6):
+            if len(normals[w]) > 1:
+                ns = np.array(normals[w])
+                spread[w] = float(np.arccos(np.clip(np.min(ns @ ns.T), -1.0, 1.0)))
         # Slip: rim speed against the wheel centre's speed along the rolling direction.
         slip = np.zeros(6)
         vel = self._vel6
@@ -432,6 +540,7 @@ class Rover:
             "in_contact": in_contact,
             "contact_point": point,
             "contact_normal": normal,
+            "contact_spread": spread,
         }
 
     def _loop_errors(self) -> tuple[float, float]:
@@ -484,7 +593,16 @@ class Rover:
         self._record("commands", t, torque=torque, steering=steering, speed=v, curvature=k)
         self._record("wheels", t, **contacts)
         lb, lf = self._loop_errors()
-        self._record("diagnostics", t, loop_bogie=lb, loop_fork=lf, rpy_true=rpy)
+        q = d.qpos
+        self._record(
+            "diagnostics",
+            t,
+            loop_bogie=lb,
+            loop_fork=lf,
+            rpy_true=rpy,
+            bogie_true=q[self._bogie_q].copy(),
+            fork_true=float(q[self._fork_q]),
+        )
         return u
 
     def _check_output(self, out: object, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -569,7 +687,50 @@ class Rover:
                 self._sample_stereo()
             self._tick += base
         assert u is not None
+        if self._halt is None:
+            self._halt = self._watch()
         return u
+
+    @property
+    def halted(self) -> tuple[str, str] | None:
+        """``(outcome, reason)`` once the run has halted (stalled, left its terrain or tipped over;
+        see :data:`OUTCOMES`), else None. A halted run's log says so, whoever drove it."""
+        return self._halt
+
+    def _watch(self) -> tuple[str, str] | None:
+        """The halts, checked after every control cycle."""
+        d, t = self.data, self._now()
+        centres = d.site_xpos[self._centre_sites]
+        for w, (x, y, _) in zip(WHEEL_NAMES, centres, strict=True):
+            if not self.terrain.contains(float(x), float(y)):
+                return "left_terrain", f"the {w} wheel left the terrain at ({x:.2f}, {y:.2f}) m, t = {t:.2f} s"
+        o = d.xpos[self._chassis]
+        floor = float(self.terrain.height.z.min()) if self.terrain.height is not None else 0.0
+        if o[2] < floor - FALL_DEPTH_M:
+            return "left_terrain", f"the rover fell below its terrain (z = {o[2]:.2f} m) at t = {t:.2f} s"
+        roll, pitch = _core.euler_zyx_from_quat(d.xquat[self._chassis][None, :])[0][:2]
+        if max(abs(roll), abs(pitch)) > TIP_LIMIT_RAD:
+            return "tipped_over", (
+                f"tipped over at t = {t:.2f} s: roll {math.degrees(roll):.0f}°, pitch {math.degrees(pitch):.0f}° "
+                f"(limit {math.degrees(TIP_LIMIT_RAD):.0f}°)"
+            )
+        if abs(self._command[0]) < 1e-6 or self.stall_s is None:
+            self._motion.clear()  # standing still on purpose is no stall
+            return None
+        points = np.vstack([o, centres])
+        self._motion.append((t, points.copy()))
+        window = self.stall_s
+        while len(self._motion) > 1 and t - self._motion[1][0] >= window:
+            self._motion.popleft()
+        t0, p0 = self._motion[0]
+        if t - t0 >= window:
+            moved = float(np.max(np.linalg.norm(points - p0, axis=1)))
+            if moved < STALL_MOTION_M:
+                return "stalled", (
+                    f"stalled at ({o[0]:.2f}, {o[1]:.2f}) m, t = {t:.2f} s: nothing moved {STALL_MOTION_M * 100:.0f} cm "
+                    f"in {window:g} s (at most {moved * 1000:.0f} mm)"
+                )
+        return None
 
     def true_pose(self) -> tuple[float, float, float]:
         """The true (x, y, yaw) of O (for navigation only; estimators must not use it)."""
@@ -587,10 +748,17 @@ class Rover:
         timeout: float | None = None,
         progress: bool = False,
         run_out: float = 0.0,
+        goal_tolerance: float = 0.1,
     ) -> SensorLog:
         """Drive through ``waypoints`` (``(K, 2)`` world x, y in metres) at ``speed`` (m/s) and return
-        the log. The run ends at the last waypoint, or at ``timeout`` seconds (default: twice the
-        path length over the speed, plus 20 s); ``log.meta["completed"]`` says which.
+        the log. The path follower (:class:`~solero.sim.PurePursuit`) takes the legs in turn.
+
+        The run ends with ``log.meta["outcome"]`` (:data:`OUTCOMES`), ``meta["completed"]`` (True
+        only for ``"reached"``), ``meta["reason"]`` in words and ``meta["goal_distance_m"]``:
+        ``"reached"`` the last waypoint, ending within ``goal_tolerance`` (m) of it; ``"missed_goal"``
+        (the follower ended farther away); ``"timeout"`` after ``timeout`` seconds (default: twice
+        the path length over the speed, plus 20 s); or a halt: ``"stalled"``, ``"left_terrain"``,
+        ``"tipped_over"`` (:attr:`halted`). A run that did not reach its goal is never completed.
 
         ``run_out`` (m): the path follower aims that far past the last waypoint, along the last leg,
         and the run ends as the rover passes the last waypoint (crosses the line through it square
@@ -600,7 +768,8 @@ class Rover:
         at the curvature limit over the last 0.3 m.
 
         Raises:
-            InputError: waypoints that are not finite ``(K, 2)``, or off the terrain; a negative run-out.
+            InputError: waypoints that are not finite ``(K, 2)``, or off the terrain; a negative run-out
+                or a goal tolerance that is not a distance > 0.
             SimulationError: the physics diverged or the controller returned NaN.
         """
         wp = float_array(waypoints, "waypoints", (None, 2), min_rows=1)
@@ -614,6 +783,13 @@ class Rover:
             and run_out >= 0
         ):
             raise InputError(f"run_out: expected a distance >= 0 m, got {run_out!r}")
+        if not (
+            isinstance(goal_tolerance, numbers.Real)
+            and not isinstance(goal_tolerance, bool)
+            and math.isfinite(goal_tolerance)
+            and goal_tolerance > 0
+        ):
+            raise InputError(f"goal_tolerance: expected a distance > 0 m, got {goal_tolerance!r}")
         x0, y0, _ = self.true_pose()
         goal, leg = wp[-1], None
         if run_out > 0:
@@ -635,25 +811,37 @@ class Rover:
             from tqdm import tqdm
 
             bar = tqdm(total=round(limit, 1), unit="s", desc="simulating")
-        done = False
-        while self._now() + period < limit:
+        outcome = "timeout"
+        while self._now() + period < limit and self._halt is None:
             x, y, yaw = self.true_pose()
-            if leg is not None and follower.segment >= len(wp) - 1:
-                # on the last leg: passing the line through the goal square to it ends the run
+            if leg is not None and follower.segment >= len(wp):
+                # the goal reached (the follower aims at the run-out point): passing the line
+                # through the goal square to the last leg ends the run
                 offset = np.array([x, y]) - goal
                 if float(offset @ leg) >= 0:
-                    done = True
+                    outcome = "reached"
                     break
             v, k, finished = follower.command(x, y, yaw)
             if finished:  # the goal (or, with a run-out, the point past it: the goal was missed)
-                done = leg is None
+                outcome = "reached" if leg is None else "missed_goal"
                 break
             self.step(v, k)
             if bar is not None:
                 bar.update(period)
         if bar is not None:
             bar.close()
-        return self.log(completed=done, reason="reached the last waypoint" if done else f"timeout after {limit:.1f} s")
+        x, y, _ = self.true_pose()
+        miss = math.hypot(x - goal[0], y - goal[1])
+        if outcome == "reached" and miss > goal_tolerance:
+            outcome = "missed_goal"
+        reason = {
+            "reached": f"reached the last waypoint ({miss * 100:.1f} cm from it)",
+            "missed_goal": f"missed the last waypoint: ended {miss * 100:.1f} cm from it (tolerance {goal_tolerance * 100:g} cm)",
+            "timeout": f"timeout after {limit:.1f} s, {miss * 100:.1f} cm from the last waypoint",
+        }[outcome]
+        log = self.log(completed=outcome == "reached", reason=reason, outcome=outcome)
+        log.meta["goal_distance_m"] = miss
+        return log
 
     def run(
         self, duration: float, command: Callable[[float], tuple[float, float]] | Sequence[float] = (0.1, 0.0)
@@ -667,10 +855,24 @@ class Rover:
         while self._now() + period < duration - 1e-9:
             v, k = fn(max(self._now() + self.dt, 0.0))
             self.step(v, k)
-        return self.log(completed=True, reason=f"ran for {duration:g} s")
+            if self._halt is not None:
+                break
+        return self.log(completed=True, reason=f"ran for {duration:g} s", outcome="ran")
 
-    def log(self, *, completed: bool = True, reason: str = "") -> SensorLog:
-        """Everything recorded since the last :meth:`reset`, as a :class:`~solero.SensorLog`."""
+    def log(self, *, completed: bool = True, reason: str = "", outcome: str | None = None) -> SensorLog:
+        """Everything recorded since the last :meth:`reset`, as a :class:`~solero.SensorLog`.
+
+        ``meta["outcome"]`` (one of :data:`OUTCOMES`; default ``"ran"`` when ``completed``, else
+        ``"timeout"``), ``meta["completed"]`` and ``meta["reason"]`` say how the run ended. Once the
+        run has halted (:attr:`halted`: stalled, left its terrain, tipped over) the halt overrides
+        what the caller says: the log is not completed and its reason is the halt's."""
+        if outcome is None:
+            outcome = "ran" if completed else "timeout"
+        if outcome not in OUTCOMES:
+            raise InputError(f"outcome: expected one of {OUTCOMES}, got {outcome!r}")
+        if self._halt is not None:
+            outcome, reason = self._halt
+            completed = False
         streams = {}
         for name, rec in self._rec.items():
             streams[name] = {k: np.asarray(v) for k, v in rec.items()}
@@ -696,7 +898,9 @@ class Rover:
             "imu_errors": {k: v.tolist() for k, v in self._imu.state().items()},
             # where the IMU sits relative to O, body frame (both sites are on the chassis)
             "imu_position": (self.model.site("imu").pos - self.model.site("O").pos).tolist(),
+            "joint_ranges": self.joint_ranges,
             "completed": bool(completed),
+            "outcome": outcome,
             "reason": reason,
         }
         if "truth" in streams:
