@@ -26,6 +26,7 @@ __all__ = [
     "WHEEL_NAMES",
     "FileFormatError",
     "InputError",
+    "NumericalError",
     "RoverGeometry",
     "SensorLog",
     "SoleroError",
