@@ -293,33 +293,49 @@ class InformationFilter:
 
 STATE_LAYOUT: list[tuple[str, int, int]]
 
-class FilterParams:
-    """The rover filter's process model, sensor noise and gates (see :mod:`solero.fusion`).
+#: The sensors' names in the order of the diagnostics' sensor codes.
+SENSOR_NAMES: list[str]
 
-    Keywords: ``rate_tau_s``, ``rate_sigma``, ``acceleration_tau_s``, ``acceleration_sigma``,
+class FilterParams:
+    """The rover filter's process model, sensor noise, motion constraints and gates (see
+    :mod:`solero.fusion`; every default and unit: ``FilterParams().to_dict()`` and the Rust core's
+    ``fusion::params`` and ``fusion::still``).
+
+    Keywords: ``gyro_input``, ``accel_input``, ``accel_noise_from_window`` (bools: how the IMU
+    enters); ``rate_tau_s``, ``rate_sigma``, ``acceleration_tau_s``, ``acceleration_sigma``,
     ``gyro_bias_tau_s``, ``gyro_bias_sigma``, ``accel_bias_tau_s``, ``accel_bias_sigma``,
-    ``gyro_scale_tau_s``, ``gyro_scale_sigma``, ``odometry_scale_tau_s``, ``odometry_scale_sigma``,
-    ``position_noise``, ``velocity_noise``, ``attitude_noise``, ``gravity``, ``gyro_sigma``,
-    ``accel_sigma``, ``inclinometer_sigma``, ``odometry_sigma``, ``odometry_accel_gain``, ``odometry_rate_gain``,
-    ``odometry_yaw_sigma``, ``odometry_yaw_gain``, ``lever_arm_x``, ``lever_arm_y``, ``lever_arm_z``
-    (the IMU's position relative to O, body frame, m), ``gyro_bias_mean_x``, ``gyro_bias_mean_y``,
-    ``gyro_bias_mean_z``, ``accel_bias_mean_x``, ``accel_bias_mean_y``, ``accel_bias_mean_z`` (what the
-    biases revert to), ``gate_gyro``, ``gate_accel``, ``gate_inclinometer``,
-    ``gate_odometry``, ``gate_vme``, ``gate_position`` (gates: NIS thresholds or None).
+    ``gyro_scale_tau_s``, ``gyro_scale_sigma``, ``odometry_scale_tau_s``, ``odometry_scale_sigma``
+    (Gauss-Markov processes, s and the state's unit); ``position_noise``, ``velocity_noise``,
+    ``attitude_noise`` (white densities), ``gravity``, ``gyro_sigma``, ``accel_sigma`` (per sample),
+    ``inclinometer_sigma``, ``odometry_sigma``, ``odometry_accel_gain``, ``odometry_rate_gain``,
+    ``odometry_yaw_sigma``, ``odometry_yaw_gain``; ``lever_arm_x/y/z`` (the IMU's position relative to
+    O, body frame, m), ``imu_qw``, ``imu_qx``, ``imu_qy``, ``imu_qz`` (``body_from_imu``, a unit
+    quaternion), ``antenna_x/y/z`` (the point position fixes measure, m), ``gyro_bias_mean_x/y/z``,
+    ``accel_bias_mean_x/y/z`` (what the biases revert to); the motion constraints ``zero_velocity``,
+    ``nonholonomic``, ``nonholonomic_with_odometry`` (bools), ``zero_velocity_sigma``,
+    ``zero_rate_sigma``, ``nonholonomic_sigma_y``, ``nonholonomic_sigma_z``, ``constraint_period_s``,
+    ``still_window_s``, ``still_gyro_ratio``, ``still_accel_ratio``, ``still_shift_ratio``,
+    ``still_odometry_speed``, ``still_odometry_rate``, ``manoeuvre_s``,
+    ``manoeuvre_acceleration_sigma``, ``manoeuvre_velocity_noise``, ``manoeuvre_window_s``,
+    ``manoeuvre_probability``; the gates ``gate_gyro``, ``gate_accel``, ``gate_inclinometer``,
+    ``gate_odometry``, ``gate_vme``, ``gate_position``, ``gate_zero_velocity``,
+    ``gate_nonholonomic`` (NIS thresholds or None).
 
     Raises:
-        InputError: an unknown keyword, or a value out of its domain.
+        InputError: an unknown keyword, a value of the wrong type or out of its range, or a mounting
+            quaternion that is not of unit norm.
     """
 
-    def __init__(self, **kwargs: float | None) -> None: ...
-    def to_dict(self) -> dict[str, float | None]:
+    def __init__(self, **kwargs: float | bool | None) -> None: ...
+    def to_dict(self) -> dict[str, float | bool | None]:
         """Every parameter by name."""
 
 class RoverFilter:
     """The rover's EIF over the paper's 30-value state (see :mod:`solero.fusion`), online.
 
-    Every update predicts to its time first; a time before the filter's is an ``InputError``.
-    Updates return ``innovation``, ``nis`` and ``accepted``.
+    Every update predicts to its time first; a time before the filter's is an ``InputError``, a
+    covariance the filter's own arithmetic breaks a ``NumericalError``. Updates return
+    ``innovation``, ``nis`` and ``accepted``.
     """
 
     def __init__(self, t0: float, x0: F64, P0: F64, params: FilterParams | None = None) -> None: ...
@@ -343,9 +359,14 @@ class RoverFilter:
         """The time of the image whose pose the clone holds (None before the first image)."""
     def predict_to(self, t: float) -> None:
         """Predicts to ``t`` (no-op at the filter's time)."""
-    def update_imu(self, t: float, gyro: F64, accel: F64) -> tuple[dict[str, object], dict[str, object]]:
-        """IMU sample: ``gyro`` ``(3,)`` rad/s, ``accel`` ``(3,)`` m/s², body frame, as two updates;
-        returns the gyros' and the accelerometers' reports."""
+    def update_imu(self, t: float, gyro: F64, accel: F64) -> dict[str, object]:
+        """IMU sample: ``gyro`` ``(3,)`` rad/s, ``accel`` ``(3,)`` m/s² in the IMU's frame (rotated into
+        the body by the mounting). Returns ``gyro`` and ``accel`` (their update reports, or None where
+        that half drives the prediction), ``still`` (the still detector's decision) and
+        ``constraints`` ({name: report} of the zero-velocity, zero-rate and non-holonomic updates
+        applied)."""
+    def still_intervals(self) -> F64:
+        """The still intervals ``(K, 2)`` (start, end; s) the detector has found so far."""
     def update_inclinometer(self, t: float, roll: float, pitch: float) -> dict[str, object]:
         """Inclinometer roll and pitch, rad."""
     def update_odometry(self, t: float, velocity: F64, yaw_rate: float) -> dict[str, object]:
@@ -382,13 +403,55 @@ def fusion_run(
     pos: F64,
     pos_cov: F64,
     output_every: int = 1,
+    skip_before_t0: bool = True,
+    monitor_window_s: float = 10.0,
+    monitor_probability: float = 0.99,
+    cmd_t: F64 | None = None,
+    cmd: F64 | None = None,
 ) -> dict[str, object]:
     """Batch fusion from ``filter``'s state over every sensor's arrays (empty where absent), merged
-    by time in Rust, recording every ``output_every``-th distinct time; see :func:`solero.fusion.run`.
+    by time in Rust, recording every ``output_every``-th distinct time; motion commands ``cmd``
+    ``(K, 2)`` (speed m/s, yaw rate rad/s) at ``cmd_t`` veto the still detector. Returns the states,
+    the diagnostics (``diag_*``), ``still`` ``(K, 2)``, ``skipped_before_t0`` and the NIS monitor's
+    windows (``monitor_*``); see :func:`solero.fusion.run`.
 
     Raises:
-        InputError: bad shapes, non-finite values, measurements before the filter's time.
+        InputError: bad shapes, non-finite values, measurements before the filter's time with
+            ``skip_before_t0=False``.
+        NumericalError: the filter diverged.
     """
+
+def consistency_windows(t: F64, statistic: F64, dof: F64, window_s: float, probability: float = 0.99) -> dict[str, F64]:
+    """Chi-square windows over any statistic (a NEES): the monitor's ``monitor_*`` columns."""
+
+def static_alignment(
+    t: F64,
+    gyro: F64,
+    accel: F64,
+    params: FilterParams,
+    min_s: float = 1.0,
+    max_s: float = 60.0,
+    max_bias: float = 0.1,
+    probability: float = 0.999,
+) -> dict[str, object] | None:
+    """The still prefix of an IMU stream (IMU frame in, body frame out) and its gyro bias, noise, roll
+    and pitch; see :func:`solero.fusion.static_alignment`."""
+
+def integrated_heading(t: F64, gyro: F64, bias: F64, roll: float, pitch: float, params: FilterParams) -> F64:
+    """The heading integrated from the gyros at constant roll and pitch, 0 at ``t[0]`` (rad)."""
+
+def course_chords(fix_t: F64, fix_p: F64, min_speed: float = 0.05, min_length: float = 0.2) -> F64:
+    """Chords between consecutive fixes driven: rows ``(t_a, t_b, course)`` (course from east, rad)."""
+
+def heading_from_course(
+    t: F64, psi: F64, chords: F64, fix_sigma: float, fix_t: F64, fix_p: F64
+) -> tuple[float, float] | None:
+    """The yaw at ``t[0]`` and its sigma from the first chord's course (rad)."""
+
+def clock_offset(
+    t: F64, psi: F64, chords: F64, lo: float = -10.0, hi: float = 10.0, step: float = 0.05
+) -> tuple[float, float] | None:
+    """The offset ``d`` (fixes' time = IMU time + d, s) aligning heading and course, and the RMS."""
 
 # ---------------------------------------------------------------- stereo visual motion estimation
 # (Sect. 5, VME; see solero.vision for the Python API and the conventions)

@@ -24,9 +24,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.stats import chi2
 
-from .. import fusion, odometry, vision
+from .. import evaluate, fusion, odometry, vision
 from ..sim import Rover, Terrain
-from . import ClaimResult, Context, Experiment, ExperimentResult, register
+from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
 from .odometry import FULL_3D_WAYPOINTS, RUN_OUT_M
 
 FUSED = ("imu", "inclinometer", "odometry")
@@ -34,18 +34,16 @@ PAPER_FINAL_PCT = 0.4
 
 
 def _within(traj, truth):
-    return traj[(traj.t >= truth.t[0]) & (traj.t <= truth.t[-1])]
+    return evaluate.common_span(traj, truth)
 
 
 def _final_error(traj, truth) -> float:
-    """|position error| at the estimate's last time, m."""
-    tr = _within(traj, truth)
-    return float(np.linalg.norm(tr.positions[-1] - truth.interpolate(tr.t[-1:]).positions[0]))
+    """|position error| at the end of the span shared with the truth, m."""
+    return float(np.linalg.norm(_profile(traj, truth)[-1]))
 
 
 def _profile(traj, truth) -> np.ndarray:
-    tr = _within(traj, truth)
-    return tr.positions - truth.interpolate(tr.t).positions
+    return evaluate.position_errors(traj, truth)[1]
 
 
 def _summary(final_m: float, profile: np.ndarray, length: float) -> dict:
@@ -59,14 +57,16 @@ def _summary(final_m: float, profile: np.ndarray, length: float) -> dict:
 
 
 def _edge_log(height: float, seed: int):
-    return Rover(Terrain.steps([height], [0.6], lengths=0.5), seed=seed).drive(
+    log = Rover(Terrain.steps([height], [0.6], lengths=0.5), seed=seed).drive(
         [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
     )
+    return require_sound(log, f"block {height * 100:.1f} cm, seed {seed}")
 
 
 def _hills_log(seed: int):
     terrain = Terrain.hills(seed=seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
-    return Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M)
+    log = Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M)
+    return require_sound(log, f"full 3D, seed {seed}")
 
 
 def run_imu_odometry(ctx: Context) -> ExperimentResult:
@@ -138,12 +138,15 @@ def run_imu_odometry(ctx: Context) -> ExperimentResult:
     return ExperimentResult({"runs": rows, "full_3d_along_path": along}, [claim], [figure])
 
 
-def _stereo_log(terrain, waypoints, seed: int, timeout: float = 90.0):
-    rover = Rover(terrain, stereo=True, seed=seed)
+def _stereo_log(terrain, waypoints, seed: int, timeout: float = 90.0, **rover):
+    """A run with the stereo head; ``rover`` keywords go to :class:`~solero.sim.Rover` (the slippery
+    ramp's run studies a stall, so it passes ``stall_s=None``). Unsound runs are refused."""
+    r = Rover(terrain, stereo=True, seed=seed, **rover)
     try:
-        return rover.drive(waypoints, speed=0.1, timeout=timeout)
+        log = r.drive(waypoints, speed=0.1, timeout=timeout)
     finally:
-        rover.close()
+        r.close()
+    return require_sound(log, f"stereo run over {terrain!r}")
 
 
 def _three_ways(log) -> dict:
@@ -246,7 +249,7 @@ def _slippery_ramp(rise: float = 0.2, friction: float = 0.25) -> Terrain:
 
 def run_all_wheel_slip(ctx: Context) -> ExperimentResult:
     friction = 0.25
-    log = _stereo_log(_slippery_ramp(friction=friction), [(1.8, 0.0)], ctx.seed, timeout=30.0)
+    log = _stereo_log(_slippery_ramp(friction=friction), [(1.8, 0.0)], ctx.seed, timeout=30.0, stall_s=None)
     r = _three_ways(log)
     truth = log.truth
     slip = np.abs(log.wheels.slip)
