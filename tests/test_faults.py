@@ -57,8 +57,8 @@ def block_log():
 def test_a_gyro_bias_step_is_tracked_and_flagged(block_log):
     """+0.02 rad/s on the z gyro from t = 6 s: the heading stays within a degree of the unfaulted
     run's (3D-Odometry's yaw rate holds it), the z-bias estimate takes at least half of the step
-    within 6 s (its process is slow, tau 1000 s), and the innovations show the step: the gyros drive
-    the prediction, so it is the odometry's yaw rate that disagrees with them."""
+    within 6 s (its process is slow, tau 1000 s), and the gyro's innovations show the step (the
+    simulated SOLERO keeps the paper's rate state, which the gyros measure: fusion.SIMULATED_SOLERO)."""
     gyro = block_log.imu.gyro.copy()
     step = block_log.imu.t >= 6.0
     gyro[step, 2] += 0.02
@@ -68,12 +68,12 @@ def test_a_gyro_bias_step_is_tracked_and_flagged(block_log):
     bz = res.states[:, fusion.STATE["bg"]][:, 2] - clean.states[:, fusion.STATE["bg"]][:, 2]
     late = res.trajectory.t > 12.0
     yaw = np.degrees(np.abs(res.states[-1, 8] - clean.states[-1, 8]))
-    g = res.sensor("odometry")
+    g = res.sensor("gyro")
     before = np.median(g["nis"][(g["t"] > 3.0) & (g["t"] < 6.0)])
     after = np.max(g["nis"][(g["t"] >= 6.0) & (g["t"] < 7.0)])
     print(
         f"\nz-gyro bias step 0.02 rad/s at 6 s: estimated step {np.median(bz[late]):.4f} rad/s after 12 s; "
-        f"final heading {yaw:.2f}° from the unfaulted run; odometry NIS median {before:.3f} before, max {after:.2f} just after"
+        f"final heading {yaw:.2f}° from the unfaulted run; gyro NIS median {before:.3f} before, max {after:.2f} just after"
     )
     assert np.median(bz[late]) > 0.01
     assert yaw < 1.0
@@ -283,7 +283,7 @@ def test_all_wheels_slipping_is_unseen_without_vme_and_flagged_and_corrected_wit
     (its NIS rises many times over against the VME-corrected state)."""
     from solero.experiments import fusion as ef
 
-    log = ef._stereo_log(ef._slippery_ramp(friction=0.25), [(1.8, 0.0)], 0, timeout=30.0)
+    log = ef._stereo_log(ef._slippery_ramp(friction=0.25), [(1.8, 0.0)], 0, timeout=30.0, stall_s=None)
     r = ef._three_ways(log)
     truth = log.truth
     slipping = np.all(np.abs(log.wheels.slip) > 0.1, axis=1)

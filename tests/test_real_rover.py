@@ -315,10 +315,14 @@ def test_measurements_before_the_start_are_skipped_and_counted():
     log, (t_fix, p_fix, c_fix), _ = _still_then_drive()
     early = (np.concatenate([[-1.0], t_fix]), np.vstack([p_fix[:1], p_fix]), np.vstack([c_fix[:1], c_fix]))
     params = F.FilterParams(gyro_sigma=2e-3, accel_sigma=0.05)
-    res = F.run(log, ("imu", "position"), params=params, fixes=early)
+    # the filter started at the first IMU sample (the case: a fix from before it)
+    t0 = float(log.imu.t[0])
+    res = F.run(log, ("imu", "position"), params=params, fixes=early, t0=t0)
     assert res.skipped_before_t0 == 1
     with pytest.raises(InputError, match="before the filter's time"):
-        F.run(log, ("imu", "position"), params=params, fixes=early, skip_before_t0=False)
+        F.run(log, ("imu", "position"), params=params, fixes=early, t0=t0, skip_before_t0=False)
+    # by default the run starts at the earliest measurement and skips none
+    assert F.run(log, ("imu", "position"), params=params, fixes=early).skipped_before_t0 == 0
 
 
 def test_the_monitor_flags_a_fix_offset_and_nothing_else():

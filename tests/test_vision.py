@@ -279,6 +279,21 @@ def test_zone_c_on_a_block_climb_the_few_track_estimates_are_flagged_and_they_ar
     # the flagged carry the larger errors: 1.65x the reliable ones' median since the fork's stops changed the
     # climb (2.1x before; issue #16)
     assert np.median(flagged) > 1.5 * np.median(good)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured after the fork's stops changed the 11.6 cm climb (issue #16): solero's VME drifts 3.98 % "
+    "against OpenCV's 2.71 % over the block climb (it was the lower before); on rocks it stays 0.028 % against "
+    "0.33 % (S5.vme_better)",
+)
+def test_vme_drifts_no_more_than_opencv_over_a_block_climb(block_run):
+    from solero.reference import opencv_vme
+
+    log = block_run
+    truth = log.truth.interpolate(log.stereo.t)
+    ours = drift_pct(vision.run(log).trajectory, truth)
+    theirs = drift_pct(opencv_vme.run(log)[0], truth)
     assert ours <= theirs
 
 

@@ -689,9 +689,8 @@ def run(
     if not starts:
         raise InputError(f"sensors: nothing to fuse from {sensors}")
     if t0 is None:
-        # the IMU drives the prediction: start at its first sample when there is one
-        t0 = float(imu_t[0]) if len(imu_t) else float(min(starts))
-        if odometry is not None and not len(imu_t):
+        t0 = float(min(starts))
+        if odometry is not None:
             t0 = min(t0, float(odometry.t[0]))
     start: dict = {"t0": float(t0), "alignment": None, "heading": "given" if x0 is not None else None}
     start["lever_arm"] = _lever_arm(params)
