@@ -148,10 +148,16 @@ def trim_heap() -> bool:
 
 def bench_eif(cycles: int, repeat: int) -> dict:
     r = bench_fusion.readings(cycles, 100.0)
-    x0, P0 = fusion.initial_state()
-    eif = bench_fusion.per_cycle(lambda: fusion.RoverFilter(0.0, x0, P0), r, cycles, repeat)
-    ekf = bench_fusion.per_cycle(lambda: ReferenceEKF(0.0, x0, P0), r, cycles, repeat)
-    a, b = fusion.RoverFilter(0.0, x0, P0), ReferenceEKF(0.0, x0, P0)
+    # the model both filters implement: the rover filter's own additions (still detection, the
+    # non-holonomic pseudo-measurements, accelerometer noise from a window, the manoeuvres' wider
+    # acceleration) off; these readings do not fit the model, and would open a manoeuvre
+    params = fusion.FilterParams(
+        zero_velocity=False, nonholonomic=False, accel_noise_from_window=False, manoeuvre_acceleration_sigma=1e-12
+    )
+    x0, P0 = fusion.initial_state(params=params)
+    eif = bench_fusion.per_cycle(lambda: fusion.RoverFilter(0.0, x0, P0, params), r, cycles, repeat)
+    ekf = bench_fusion.per_cycle(lambda: ReferenceEKF(0.0, x0, P0, params), r, cycles, repeat)
+    a, b = fusion.RoverFilter(0.0, x0, P0, params), ReferenceEKF(0.0, x0, P0, params)
     for k in range(cycles):
         bench_fusion.one_filter(a, r, k)
         bench_fusion.one_filter(b, r, k)

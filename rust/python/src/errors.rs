@@ -34,13 +34,25 @@ fn solero_error(
 
 /// `solero.errors.InputError(message)` (a `ValueError`).
 pub fn input_error(py: Python<'_>, message: String) -> PyErr {
-    solero_error(py, &INPUT_ERROR, "InputError", message, PyValueError::new_err)
+    solero_error(
+        py,
+        &INPUT_ERROR,
+        "InputError",
+        message,
+        PyValueError::new_err,
+    )
 }
 
 /// `solero.errors.NumericalError(message)` (a `RuntimeError`): an estimator's own arithmetic broke
 /// down (a diverged filter), which no change of the arguments' types would fix.
 pub fn numerical_error(py: Python<'_>, message: String) -> PyErr {
-    solero_error(py, &NUMERICAL_ERROR, "NumericalError", message, PyRuntimeError::new_err)
+    solero_error(
+        py,
+        &NUMERICAL_ERROR,
+        "NumericalError",
+        message,
+        PyRuntimeError::new_err,
+    )
 }
 
 /// Maps any core error onto `InputError`: every failure of the evaluation and geometry code is about

@@ -162,7 +162,9 @@ fn check_gate(py: Python<'_>, gate: Option<f64>) -> PyResult<()> {
 // ---------------------------------------------------------------------------------------------
 // The rover's filter (the paper's state and sensors).
 
-use solero_core::fusion::filter::{self as rf, Event, Gates, ImuReport, RoverFilter, RunOptions, Sensor};
+use solero_core::fusion::filter::{
+    self as rf, Event, Gates, ImuReport, RoverFilter, RunOptions, Sensor,
+};
 use solero_core::fusion::state::idx;
 use solero_core::fusion::{monitor, Constraints, FusionError, ModelParams, UpdateReport};
 
@@ -552,27 +554,33 @@ impl PyRoverFilter {
     /// The mean `(30,)`.
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        mean_to_py(py, self.inner.filter())
+        vector_to_py(py, self.inner.x().iter().copied().collect())
     }
 
     /// The covariance `(30, 30)`.
     #[getter]
     #[allow(non_snake_case)]
-    fn P<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        covariance_to_py(py, self.inner.filter())
+    fn P<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        dmatrix_to_py(py, &self.inner.filter().covariance())
     }
 
     /// The information matrix `(30, 30)`.
     #[getter]
     #[allow(non_snake_case)]
-    fn Y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        dmatrix_to_py(py, self.inner.filter().information())
+    fn Y<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let y = self.inner.filter().information().or_fusion_error(py)?;
+        Ok(dmatrix_to_py(py, &y))
     }
 
     /// The information vector `(30,)`.
     #[getter]
-    fn y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        information_vector_to_py(py, self.inner.filter())
+    fn y<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let y = self
+            .inner
+            .filter()
+            .information_vector()
+            .or_fusion_error(py)?;
+        Ok(vector_to_py(py, y.iter().copied().collect()))
     }
 
     /// The time of the image whose pose the clone holds (None before the first image).
@@ -970,7 +978,11 @@ fn check_monitor(py: Python<'_>, window_s: f64, probability: f64) -> PyResult<()
 }
 
 /// The monitor's windows as columns `monitor_*` of `d` (sensor code, -1 for none).
-fn windows_to_py(py: Python<'_>, d: &Bound<'_, PyDict>, windows: &[monitor::Window]) -> PyResult<()> {
+fn windows_to_py(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    windows: &[monitor::Window],
+) -> PyResult<()> {
     let col = |f: fn(&monitor::Window) -> f64| vector_to_py(py, windows.iter().map(f).collect());
     d.set_item(
         "monitor_sensor",
@@ -1008,12 +1020,20 @@ pub fn consistency_windows<'py>(
     let s = times(statistic, "statistic", tt.len())?;
     let k = times(dof, "dof", tt.len())?;
     if tt.windows(2).any(|w| w[1] < w[0]) {
-        return Err(input_error(py, "t: expected times in increasing order".into()));
+        return Err(input_error(
+            py,
+            "t: expected times in increasing order".into(),
+        ));
     }
     if s.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-        return Err(input_error(py, "statistic: expected finite values >= 0".into()));
+        return Err(input_error(
+            py,
+            "statistic: expected finite values >= 0".into(),
+        ));
     }
-    if k.iter().any(|v| !(v.is_finite() && *v >= 1.0 && v.fract() == 0.0)) {
+    if k.iter()
+        .any(|v| !(v.is_finite() && *v >= 1.0 && v.fract() == 0.0))
+    {
         return Err(input_error(py, "dof: expected integers >= 1".into()));
     }
     let samples: Vec<(f64, f64, usize)> = tt

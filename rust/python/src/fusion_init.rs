@@ -11,6 +11,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use solero_core::fusion::init;
 
+/// IMU times, gyro and accelerometer readings.
+type ImuSeries = (Vec<f64>, Vec<Vector3<f64>>, Vec<Vector3<f64>>);
+
 /// IMU times and readings in the body frame, with matching lengths and increasing times.
 fn imu_body(
     py: Python<'_>,
@@ -18,7 +21,7 @@ fn imu_body(
     gyro: &Bound<'_, PyAny>,
     accel: Option<&Bound<'_, PyAny>>,
     params: &PyFilterParams,
-) -> PyResult<(Vec<f64>, Vec<Vector3<f64>>, Vec<Vector3<f64>>)> {
+) -> PyResult<ImuSeries> {
     let t = vector(t, "t")?;
     let rot = params.model_params().imu_rotation;
     let g: Vec<Vector3<f64>> = points(gyro, "gyro")?.iter().map(|v| rot * v).collect();
@@ -38,7 +41,10 @@ fn imu_body(
         ));
     }
     if t.windows(2).any(|w| w[1] <= w[0]) {
-        return Err(input_error(py, "t: expected strictly increasing times".into()));
+        return Err(input_error(
+            py,
+            "t: expected strictly increasing times".into(),
+        ));
     }
     Ok((t, g, a))
 }
@@ -47,7 +53,10 @@ fn positive(py: Python<'_>, v: f64, name: &str) -> PyResult<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(input_error(py, format!("{name}: expected a finite value > 0, got {v}")))
+        Err(input_error(
+            py,
+            format!("{name}: expected a finite value > 0, got {v}"),
+        ))
     }
 }
 
@@ -72,12 +81,14 @@ pub fn static_alignment<'py>(
     let (min_s, max_s) = (positive(py, min_s, "min_s")?, positive(py, max_s, "max_s")?);
     let max_bias = positive(py, max_bias, "max_bias")?;
     if !(probability > 0.5 && probability < 1.0) {
-        return Err(input_error(py, format!("probability: expected a value in (0.5, 1), got {probability}")));
+        return Err(input_error(
+            py,
+            format!("probability: expected a value in (0.5, 1), got {probability}"),
+        ));
     }
     let window = params.constraints().still_window_s;
-    let found = py.detach(|| {
-        init::static_alignment(&t, &g, &a, window, min_s, max_s, max_bias, probability)
-    });
+    let found = py
+        .detach(|| init::static_alignment(&t, &g, &a, window, min_s, max_s, max_bias, probability));
     let Some(al) = found else {
         return Ok(None);
     };
@@ -113,10 +124,16 @@ pub fn integrated_heading<'py>(
     let (t, g, _) = imu_body(py, t, gyro, None, params)?;
     let b = vector(bias, "bias")?;
     if b.len() != 3 {
-        return Err(input_error(py, format!("bias: expected 3 values, got {}", b.len())));
+        return Err(input_error(
+            py,
+            format!("bias: expected 3 values, got {}", b.len()),
+        ));
     }
     if !(roll.is_finite() && pitch.is_finite()) {
-        return Err(input_error(py, "roll, pitch: expected finite angles".into()));
+        return Err(input_error(
+            py,
+            "roll, pitch: expected finite angles".into(),
+        ));
     }
     let psi = init::integrated_heading(&t, &g, &Vector3::new(b[0], b[1], b[2]), roll, pitch);
     Ok(vector_to_py(py, psi))
@@ -134,7 +151,12 @@ pub fn course_chords<'py>(
     min_length: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let (ft, fp) = fixes(py, fix_t, fix_p)?;
-    let c = init::course_chords(&ft, &fp, positive(py, min_speed, "min_speed")?, positive(py, min_length, "min_length")?);
+    let c = init::course_chords(
+        &ft,
+        &fp,
+        positive(py, min_speed, "min_speed")?,
+        positive(py, min_length, "min_length")?,
+    );
     let rows: Vec<[f64; 3]> = c.iter().map(|&(a, b, k)| [a, b, k]).collect();
     Ok(rows_to_py(py, &rows))
 }
@@ -149,11 +171,18 @@ fn fixes(
     if fp.len() != ft.len() {
         return Err(input_error(
             py,
-            format!("fix_p: expected {} rows (one per fix time), got {}", ft.len(), fp.len()),
+            format!(
+                "fix_p: expected {} rows (one per fix time), got {}",
+                ft.len(),
+                fp.len()
+            ),
         ));
     }
     if ft.windows(2).any(|w| w[1] <= w[0]) {
-        return Err(input_error(py, "fix_t: expected strictly increasing times".into()));
+        return Err(input_error(
+            py,
+            "fix_t: expected strictly increasing times".into(),
+        ));
     }
     Ok((ft, fp))
 }
@@ -181,11 +210,25 @@ pub fn heading_from_course(
     let tt = vector(t, "t")?;
     let ps = vector(psi, "psi")?;
     if ps.len() != tt.len() || tt.is_empty() {
-        return Err(input_error(py, format!("psi: expected {} values (one per time), got {}", tt.len(), ps.len())));
+        return Err(input_error(
+            py,
+            format!(
+                "psi: expected {} values (one per time), got {}",
+                tt.len(),
+                ps.len()
+            ),
+        ));
     }
     let (ft, fp) = fixes(py, fix_t, fix_p)?;
     let ch = chords_arg(chords)?;
-    Ok(init::heading_from_course(&tt, &ps, &ch, positive(py, fix_sigma, "fix_sigma")?, &ft, &fp))
+    Ok(init::heading_from_course(
+        &tt,
+        &ps,
+        &ch,
+        positive(py, fix_sigma, "fix_sigma")?,
+        &ft,
+        &fp,
+    ))
 }
 
 /// The offset `d` (s, fixes' time = IMU time + d) that best aligns the integrated heading `psi`
@@ -206,10 +249,20 @@ pub fn clock_offset(
     let tt = vector(t, "t")?;
     let ps = vector(psi, "psi")?;
     if ps.len() != tt.len() {
-        return Err(input_error(py, format!("psi: expected {} values (one per time), got {}", tt.len(), ps.len())));
+        return Err(input_error(
+            py,
+            format!(
+                "psi: expected {} values (one per time), got {}",
+                tt.len(),
+                ps.len()
+            ),
+        ));
     }
     if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-        return Err(input_error(py, format!("lo, hi: expected finite bounds with lo < hi, got {lo}, {hi}")));
+        return Err(input_error(
+            py,
+            format!("lo, hi: expected finite bounds with lo < hi, got {lo}, {hi}"),
+        ));
     }
     let step = positive(py, step, "step")?;
     let ch = chords_arg(chords)?;

@@ -7,12 +7,13 @@
 //! (several sensors at one instant, whose clocks differ by rounding). The batch
 //! [`run`] sorts its events by time (stable, in the order of [`EventKind`] at equal times).
 
+use super::eif30::Eif30;
 use super::params::ModelParams;
 use super::propagate::{self, ImuInput};
 use super::sensors;
 use super::state::idx;
 use super::still::{Constraints, StillDetector};
-use super::{FusionError, InformationFilter, MeasurementModel, UpdateReport};
+use super::{FusionError, MeasurementModel, UpdateReport};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Times closer than this (s) are one instant.
@@ -129,7 +130,7 @@ pub struct ImuReport {
 /// The online filter.
 #[derive(Debug, Clone)]
 pub struct RoverFilter {
-    filter: InformationFilter,
+    filter: Eif30,
     params: ModelParams,
     gates: Gates,
     constraints: Constraints,
@@ -142,11 +143,14 @@ pub struct RoverFilter {
     /// The accelerometers' recent NIS `(t, nis)` and the end of the current manoeuvre phase.
     accel_nis: std::collections::VecDeque<(f64, f64)>,
     manoeuvre_until: f64,
-    /// The manoeuvre test's threshold for the last window's degrees of freedom, and for one sample.
-    manoeuvre_threshold: (usize, f64),
+    /// The manoeuvre test's thresholds by degrees of freedom (computed when first needed), and
+    /// for one sample.
+    manoeuvre_threshold: Vec<f64>,
     manoeuvre_onset: f64,
     /// The time of the last odometry measurement (the non-holonomic constraint stands in for one).
     last_odometry: f64,
+    /// The prediction's workspace, reused.
+    step: Box<propagate::Step>,
 }
 
 fn check_finite(what: &str, v: &[f64]) -> Result<(), FusionError> {
@@ -195,7 +199,7 @@ impl RoverFilter {
             });
         }
         Ok(RoverFilter {
-            filter: InformationFilter::new(x0, p0)?,
+            filter: Eif30::new(x0, p0)?,
             params,
             gates,
             constraints,
@@ -207,9 +211,10 @@ impl RoverFilter {
             last_nonholonomic: f64::NEG_INFINITY,
             accel_nis: std::collections::VecDeque::new(),
             manoeuvre_until: f64::NEG_INFINITY,
-            manoeuvre_threshold: (0, f64::INFINITY),
+            manoeuvre_threshold: Vec::new(),
             manoeuvre_onset: super::monitor::chi2_quantile(constraints_probability, 3),
             last_odometry: f64::NEG_INFINITY,
+            step: Box::default(),
         })
     }
 
@@ -219,7 +224,7 @@ impl RoverFilter {
     pub fn x(&self) -> &DVector<f64> {
         self.filter.x()
     }
-    pub fn filter(&self) -> &InformationFilter {
+    pub fn filter(&self) -> &Eif30 {
         &self.filter
     }
     pub fn params(&self) -> &ModelParams {
@@ -267,15 +272,27 @@ impl RoverFilter {
             });
         }
         let clone = self.clone_pending && !same;
-        let (xn, f, q) = if self.manoeuvring(t) {
+        if self.manoeuvring(t) {
             let mut p = self.params.clone();
-            p.accel.sigma = p.accel.sigma.max(self.constraints.manoeuvre_acceleration_sigma);
-            p.velocity_noise = p.velocity_noise.max(self.constraints.manoeuvre_velocity_noise);
-            propagate::predict(&p, self.filter.x(), dt, clone, driven)
+            p.accel.sigma = p
+                .accel
+                .sigma
+                .max(self.constraints.manoeuvre_acceleration_sigma);
+            p.velocity_noise = p
+                .velocity_noise
+                .max(self.constraints.manoeuvre_velocity_noise);
+            propagate::predict_into(&p, self.filter.x(), dt, clone, driven, &mut self.step);
         } else {
-            propagate::predict(&self.params, self.filter.x(), dt, clone, driven)
-        };
-        self.filter.predict(xn, &f, &q)?;
+            propagate::predict_into(
+                &self.params,
+                self.filter.x(),
+                dt,
+                clone,
+                driven,
+                &mut self.step,
+            );
+        }
+        self.filter.predict(&self.step)?;
         if clone {
             self.clone_time = Some(self.t);
             self.clone_pending = false;
@@ -314,24 +331,23 @@ impl RoverFilter {
 
     /// The manoeuvre test's chi-square point for `dof` degrees of freedom (cached for the last).
     fn manoeuvre_threshold_for(&mut self, dof: usize) -> f64 {
-        if self.manoeuvre_threshold.0 != dof {
-            let q = super::monitor::chi2_quantile(self.constraints.manoeuvre_probability, dof);
-            self.manoeuvre_threshold = (dof, q);
+        // the window's sample count varies by one or two around its mean: the points are computed
+        // once each (a chi-square quantile costs a bisection)
+        if dof >= self.manoeuvre_threshold.len() {
+            self.manoeuvre_threshold.resize(dof + 1, f64::NAN);
         }
-        self.manoeuvre_threshold.1
+        if self.manoeuvre_threshold[dof].is_nan() {
+            self.manoeuvre_threshold[dof] =
+                super::monitor::chi2_quantile(self.constraints.manoeuvre_probability, dof);
+        }
+        self.manoeuvre_threshold[dof]
     }
 
     /// Adds `manoeuvre_acceleration_sigma²` to the acceleration's variance (a prediction of zero
     /// length with that process noise): the state's mean is unchanged.
     fn inflate_acceleration(&mut self) -> Result<(), FusionError> {
-        let n = idx::N;
         let s2 = self.constraints.manoeuvre_acceleration_sigma.powi(2);
-        let mut q = DMatrix::zeros(n, n);
-        for i in 0..3 {
-            q[(idx::A + i, idx::A + i)] = s2;
-        }
-        let x = self.filter.x().clone();
-        self.filter.predict(x, &DMatrix::identity(n, n), &q)
+        self.filter.inflate(&[idx::A, idx::A + 1, idx::A + 2], s2)
     }
 
     fn apply(
@@ -372,8 +388,7 @@ impl RoverFilter {
         let c = self.constraints.clone();
         let still = self.detector.imu(
             &c,
-            params.gyro_sigma,
-            params.accel_sigma,
+            (params.gyro_sigma, params.accel_sigma),
             t,
             u.gyro,
             u.accel,
@@ -382,7 +397,12 @@ impl RoverFilter {
         let g = if params.gyro_input {
             None
         } else {
-            Some(self.apply(t, &sensors::Gyro(&params), u.gyro.as_slice(), self.gates.gyro)?)
+            Some(self.apply(
+                t,
+                &sensors::Gyro(&params),
+                u.gyro.as_slice(),
+                self.gates.gyro,
+            )?)
         };
         let a = if params.accel_input {
             None
@@ -809,12 +829,13 @@ pub fn run(
             distinct += 1;
         }
         if last_at_t && (distinct % output_every == 1 % output_every || k + 1 == events.len()) {
-            let p = filter.filter().covariance()?;
+            let p = filter.filter();
             out.t.push(t);
             out.x.push(filter.x().clone());
-            out.var.push(p.diagonal());
+            out.var
+                .push(DVector::from_fn(idx::N, |i, _| p.covariance_at(i, i)));
             out.pose_cov.push(DMatrix::from_fn(6, 6, |r, c| {
-                p[(pose_index[r], pose_index[c])]
+                p.covariance_at(pose_index[r], pose_index[c])
             }));
         }
     }
@@ -922,8 +943,8 @@ mod tests {
                 t_img = t;
             }
         }
-        let y = f.filter().information();
-        assert!((y - y.transpose()).abs().max() == 0.0);
+        let y = f.filter().information().unwrap();
+        assert!((&y - y.transpose()).abs().max() == 0.0);
         assert!(nalgebra::Cholesky::new(y.clone()).is_some());
         assert!(f.x().iter().all(|v| v.is_finite()));
     }

@@ -70,10 +70,7 @@ pub fn static_alignment(
     let disagree = |a: (Vector3<f64>, Vector3<f64>, f64), b: (Vector3<f64>, Vector3<f64>, f64)| {
         let d = a.0 - b.0;
         let s = a.1 / a.2 + b.1 / b.2;
-        (0..3)
-            .map(|i| d[i] * d[i] / s[i].max(1e-30))
-            .sum::<f64>()
-            > threshold
+        (0..3).map(|i| d[i] * d[i] / s[i].max(1e-30)).sum::<f64>() > threshold
     };
     let mut end = 0usize; // the prefix is [0, end)
     let mut start = 0usize;
@@ -261,7 +258,11 @@ pub fn clock_offset(
     }
     let (c0, c2) = (grid[k - 1].1, grid[k + 1].1);
     let den = c0 - 2.0 * c + c2;
-    let shift = if den > 0.0 { 0.5 * (c0 - c2) / den } else { 0.0 };
+    let shift = if den > 0.0 {
+        0.5 * (c0 - c2) / den
+    } else {
+        0.0
+    };
     let best = d + shift.clamp(-1.0, 1.0) * step;
     Some((best, cost(best).unwrap_or(c)))
 }
@@ -277,8 +278,11 @@ mod tests {
         (((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0) * 3f64.sqrt()
     }
 
-    /// 5 s at rest tilted by (0.02, -0.03), a gyro bias, then a turn at 0.2 rad/s.
-    fn log() -> (Vec<f64>, Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vector3<f64>) {
+    type Log = (Vec<f64>, Vec<Vector3<f64>>, Vec<Vector3<f64>>, Vector3<f64>);
+
+    /// 5 s at rest tilted by (0.02, -0.03), a gyro bias, then a turn at 0.2 rad/s: times, gyro,
+    /// accelerometer and the bias.
+    fn log() -> Log {
         let mut seed = 9;
         let bias = Vector3::new(2e-3, -1e-3, 5e-4);
         let (roll, pitch) = (0.02f64, -0.03f64);
@@ -309,7 +313,17 @@ mod tests {
         assert!((a.roll - 0.02).abs() < 2e-3 && (a.pitch + 0.03).abs() < 2e-3);
         // a log that starts turning faster than any gyro bias has no static alignment (a steady
         // turn slower than `max_bias` would be indistinguishable from a bias)
-        assert!(static_alignment(&t[500..], &gy[500..], &ac[500..], 0.3, 1.0, 60.0, 0.1, 0.999).is_none());
+        assert!(static_alignment(
+            &t[500..],
+            &gy[500..],
+            &ac[500..],
+            0.3,
+            1.0,
+            60.0,
+            0.1,
+            0.999
+        )
+        .is_none());
     }
 
     #[test]
@@ -321,7 +335,11 @@ mod tests {
         let t: Vec<f64> = (0..15000).map(|k| k as f64 * dt).collect();
         let gyro: Vec<Vector3<f64>> = t.iter().map(|&s| Vector3::new(0.0, 0.0, rate(s))).collect();
         // the true path, integrated finely from t = -5 s
-        let (mut p, mut h, mut s) = ([0.0f64; 3], psi0 + 0.08 / 0.07 * (1.0 - (0.07f64 * -5.0).cos()), -5.0);
+        let (mut p, mut h, mut s) = (
+            [0.0f64; 3],
+            psi0 + 0.08 / 0.07 * (1.0 - (0.07f64 * -5.0).cos()),
+            -5.0,
+        );
         let mut path = Vec::new();
         while s < 150.0 {
             path.push((s, p));
@@ -337,7 +355,10 @@ mod tests {
         let psi = integrated_heading(&t, &gyro, &Vector3::zeros(), 0.0, 0.0);
         let chords = course_chords(&fix_t, &fix_p, 0.05, 0.2);
         let (d, rms) = clock_offset(&t, &psi, &chords, -5.0, 5.0, 0.1).unwrap();
-        assert!((d - offset).abs() < 0.05 && rms < 0.01, "offset {d}, rms {rms}");
+        assert!(
+            (d - offset).abs() < 0.05 && rms < 0.01,
+            "offset {d}, rms {rms}"
+        );
         let shifted: Vec<f64> = fix_t.iter().map(|x| x - d).collect();
         let chords = course_chords(&shifted, &fix_p, 0.05, 0.2);
         let (yaw, sigma) = heading_from_course(&t, &psi, &chords, 0.01, &shifted, &fix_p).unwrap();

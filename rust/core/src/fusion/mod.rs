@@ -16,6 +16,7 @@
 //! - [`monitor`]: windowed consistency tests of the innovations.
 //! - [`filter`]: the rover's filter online ([`RoverFilter`]) and over a whole log ([`filter::run`]).
 
+pub mod eif30;
 pub mod filter;
 pub mod information;
 pub mod init;

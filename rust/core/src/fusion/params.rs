@@ -167,13 +167,21 @@ impl Default for ModelParams {
 pub const MAX_NOISE: f64 = 1e6;
 
 /// Checks `lo <= v <= hi` (finite); the message names the parameter and the range.
-pub(crate) fn check_range(name: &str, v: f64, lo: f64, hi: f64, open_lo: bool) -> Result<(), String> {
+pub(crate) fn check_range(
+    name: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    open_lo: bool,
+) -> Result<(), String> {
     let ok = v.is_finite() && v <= hi && if open_lo { v > lo } else { v >= lo };
     if ok {
         Ok(())
     } else {
         let bracket = if open_lo { "(" } else { "[" };
-        Err(format!("{name}: expected a finite value in {bracket}{lo}, {hi}], got {v}"))
+        Err(format!(
+            "{name}: expected a finite value in {bracket}{lo}, {hi}], got {v}"
+        ))
     }
 }
 
@@ -212,10 +220,7 @@ impl ModelParams {
             check_range(name, v, 0.0, MAX_NOISE, false)?;
         }
         check_range("gravity", self.gravity, 0.0, 100.0, false)?;
-        for (name, v) in [
-            ("lever_arm", &self.lever_arm),
-            ("antenna", &self.antenna),
-        ] {
+        for (name, v) in [("lever_arm", &self.lever_arm), ("antenna", &self.antenna)] {
             for (c, x) in ["x", "y", "z"].iter().zip(v.iter()) {
                 check_range(&format!("{name}_{c}"), *x, -1e3, 1e3, false)?;
             }
@@ -269,7 +274,10 @@ mod tests {
             },
             ..ModelParams::default()
         };
-        assert!(huge.validate().unwrap_err().starts_with("acceleration_sigma"));
+        assert!(huge
+            .validate()
+            .unwrap_err()
+            .starts_with("acceleration_sigma"));
         let g = ModelParams {
             gravity: 1e300,
             ..ModelParams::default()

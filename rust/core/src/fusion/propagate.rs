@@ -19,8 +19,9 @@
 //! delayed state: the old clone is marginalised out, the new one is exactly correlated with the
 //! pose).
 
+use super::eif30::Transition;
 use super::params::ModelParams;
-use super::state::{euler_rate_jacobian, euler_rate_matrix, idx, put3, rotate, rotation, v3};
+use super::state::{euler_rate_jacobian, euler_rate_matrix, idx, rotate, rotation, v3};
 use crate::geometry::wrap_angle;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -35,17 +36,97 @@ pub struct ImuInput {
     pub accel: Vector3<f64>,
 }
 
-/// The refreshed state and the refresh's Jacobian rows and noise: `(x_ref, rows, F_ref, Q_ref)`.
+/// One prediction, filled in place (the filter keeps one and reuses it: no allocation per step):
+/// the predicted mean `x`, the Jacobian `f` by its rows' nonzeros, and the process noise as its
+/// diagonal `q_diag` plus rank-one terms `q_terms` (`var * c c^T` for a sparse column `c`: the
+/// input's noise carried through the integration).
+#[derive(Debug, Clone)]
+pub struct Step {
+    pub x: DVector<f64>,
+    pub f: Transition,
+    pub q_diag: [f64; idx::N],
+    pub q_terms: Vec<(f64, SparseCol)>,
+    // scratch: the refreshed state, the refresh's and the integration's Jacobians, the refresh's noise
+    x_ref: DVector<f64>,
+    f_ref: Transition,
+    f_int: Transition,
+    q_ref: Vec<(usize, f64)>,
+}
+
+/// A sparse column: its nonzeros `(row, value)` (at most 8: a column of the integration's Jacobian).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SparseCol {
+    rows: [u8; 8],
+    values: [f64; 8],
+    len: u8,
+}
+
+impl SparseCol {
+    /// Column `c` of `f`.
+    fn of(f: &Transition, c: usize) -> Self {
+        let mut s = SparseCol::default();
+        for i in 0..idx::N {
+            let v = f.get(i, c);
+            if v != 0.0 && (s.len as usize) < s.rows.len() {
+                s.rows[s.len as usize] = i as u8;
+                s.values[s.len as usize] = v;
+                s.len += 1;
+            }
+        }
+        s
+    }
+
+    /// The nonzeros.
+    pub fn entries(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        (0..self.len as usize).map(|k| (self.rows[k] as usize, self.values[k]))
+    }
+}
+
+impl Default for Step {
+    fn default() -> Self {
+        Step {
+            x: DVector::zeros(idx::N),
+            f: Transition::identity(),
+            q_diag: [0.0; idx::N],
+            q_terms: Vec::with_capacity(6),
+            x_ref: DVector::zeros(idx::N),
+            f_ref: Transition::identity(),
+            f_int: Transition::identity(),
+            q_ref: Vec::with_capacity(6),
+        }
+    }
+}
+
+impl Step {
+    /// `Q` as a dense matrix.
+    pub fn q_dense(&self) -> DMatrix<f64> {
+        let mut q = DMatrix::from_diagonal(&DVector::from_row_slice(&self.q_diag));
+        for (var, col) in &self.q_terms {
+            for (i, a) in col.entries() {
+                for (j, b) in col.entries() {
+                    q[(i, j)] += var * a * b;
+                }
+            }
+        }
+        q
+    }
+}
+
+/// The refresh: the input-driven states of `x` from the sample `u` into `xr`, the refresh's
+/// Jacobian (the identity but for the refreshed rows) into `fr`, its noise on those rows (a
+/// diagonal) into `qr`.
 fn refresh(
     p: &ModelParams,
     x: &DVector<f64>,
     u: &ImuInput,
-) -> (DVector<f64>, Vec<usize>, DMatrix<f64>, DMatrix<f64>) {
+    xr: &mut DVector<f64>,
+    fr: &mut Transition,
+    qr: &mut Vec<(usize, f64)>,
+) {
     use idx::*;
-    let mut xr = x.clone();
-    let mut rows = Vec::with_capacity(6);
-    let mut fr = DMatrix::<f64>::identity(N, N);
-    let mut qr = DMatrix::<f64>::zeros(N, N);
+    xr.copy_from(x);
+    fr.reset_identity();
+    qr.clear();
     if p.gyro_input {
         // a scale error near -1 would divide by zero; 0.5 is 25 of the default sigma away
         let d = 1.0 / (1.0 + x[SGZ]).max(0.5);
@@ -53,12 +134,10 @@ fn refresh(
         let scale = [1.0, 1.0, d];
         for i in 0..3 {
             xr[W + i] = wm[i] * scale[i];
-            fr.row_mut(W + i).fill(0.0);
-            fr[(W + i, BG + i)] = -scale[i];
-            qr[(W + i, W + i)] = p.gyro_sigma * p.gyro_sigma * scale[i] * scale[i];
-            rows.push(W + i);
+            fr.set_row(W + i, &[(BG + i, -scale[i])]);
+            qr.push((W + i, p.gyro_sigma * p.gyro_sigma * scale[i] * scale[i]));
         }
-        fr[(W + 2, SGZ)] = -wm.z * d * d;
+        fr.set(W + 2, SGZ, -wm.z * d * d);
     }
     if p.accel_input {
         let att = v3(x, ATT);
@@ -67,41 +146,47 @@ fn refresh(
         let r = rotation(&att);
         for i in 0..3 {
             xr[A + i] = ra[i] - if i == 2 { p.gravity } else { 0.0 };
-            fr.row_mut(A + i).fill(0.0);
-            for c in 0..3 {
-                fr[(A + i, ATT + c)] = jatt[(i, c)];
-                fr[(A + i, BA + c)] = -r[(i, c)];
-            }
-            qr[(A + i, A + i)] = p.accel_sigma * p.accel_sigma;
-            rows.push(A + i);
+            let row = [
+                (ATT, jatt[(i, 0)]),
+                (ATT + 1, jatt[(i, 1)]),
+                (ATT + 2, jatt[(i, 2)]),
+                (BA, -r[(i, 0)]),
+                (BA + 1, -r[(i, 1)]),
+                (BA + 2, -r[(i, 2)]),
+            ];
+            fr.set_row(A + i, &row);
+            qr.push((A + i, p.accel_sigma * p.accel_sigma));
         }
     }
-    (xr, rows, fr, qr)
 }
 
-/// The integration over `dt` from `x`: predicted mean, Jacobian and noise.
+/// The integration over `dt` from `x`: the predicted mean into `xn`, the Jacobian into `f`, the
+/// noise (diagonal) into `q`.
 fn integrate(
     p: &ModelParams,
     x: &DVector<f64>,
     dt: f64,
     clone: bool,
-) -> (DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
+    xn: &mut DVector<f64>,
+    f: &mut Transition,
+    q: &mut [f64; idx::N],
+) {
     use idx::*;
     let att = v3(x, ATT);
     let w = v3(x, W);
     let e = euler_rate_matrix(&att);
-    let mut xn = x.clone();
-    let mut f = DMatrix::<f64>::identity(N, N);
-    let mut q = DMatrix::<f64>::zeros(N, N);
+    xn.copy_from(x);
+    f.reset_identity();
+    q.fill(0.0);
     for i in 0..3 {
         xn[P + i] = x[P + i] + x[V + i] * dt + 0.5 * x[A + i] * dt * dt;
         xn[V + i] = x[V + i] + x[A + i] * dt;
-        f[(P + i, V + i)] = dt;
-        f[(P + i, A + i)] = 0.5 * dt * dt;
-        f[(V + i, A + i)] = dt;
-        q[(P + i, P + i)] = p.position_noise * dt;
-        q[(V + i, V + i)] = p.velocity_noise * dt;
-        q[(ATT + i, ATT + i)] = p.attitude_noise * dt;
+        f.set(P + i, V + i, dt);
+        f.set(P + i, A + i, 0.5 * dt * dt);
+        f.set(V + i, A + i, dt);
+        q[P + i] = p.position_noise * dt;
+        q[V + i] = p.velocity_noise * dt;
+        q[ATT + i] = p.attitude_noise * dt;
     }
     let datt = e * w * dt;
     for i in 0..3 {
@@ -109,50 +194,90 @@ fn integrate(
     }
     xn[ATT + 2] = wrap_angle(xn[ATT + 2]);
     let fa = Matrix3::identity() + euler_rate_jacobian(&att, &w) * dt;
-    put3(&mut f, ATT, ATT, &fa);
-    put3(&mut f, ATT, W, &(e * dt));
+    let ed = e * dt;
+    for r in 0..3 {
+        for c in 0..3 {
+            f.set(ATT + r, ATT + c, fa[(r, c)]);
+            f.set(ATT + r, W + c, ed[(r, c)]);
+        }
+    }
     let zero = [0.0; 3];
     let (gbm, abm): ([f64; 3], [f64; 3]) = (p.gyro_bias_mean.into(), p.accel_bias_mean.into());
-    let mut gm = vec![
-        (BG, 3, p.gyro_bias, &gbm),
-        (BA, 3, p.accel_bias, &abm),
-        (SGZ, 1, p.gyro_scale, &zero),
-        (SOX, 2, p.odometry_scale, &zero),
+    let mut gm = [
+        (BG, 3, p.gyro_bias, gbm),
+        (BA, 3, p.accel_bias, abm),
+        (SGZ, 1, p.gyro_scale, zero),
+        (SOX, 2, p.odometry_scale, zero),
+        (W, 0, p.rate, zero),
+        (A, 0, p.accel, zero),
     ];
     // an input-driven block is held between samples (identity, no noise)
     if !p.gyro_input {
-        gm.push((W, 3, p.rate, &zero));
+        gm[4].1 = 3;
     }
     if !p.accel_input {
-        gm.push((A, 3, p.accel, &zero));
+        gm[5].1 = 3;
     }
     for (start, len, g, mean) in gm {
+        if len == 0 {
+            continue;
+        }
         let (phi, var) = g.discrete(dt);
         for i in start..start + len {
             let m = mean[i - start];
             xn[i] = m + phi * (x[i] - m);
-            f[(i, i)] = phi;
-            q[(i, i)] = var;
+            f.set(i, i, phi);
+            q[i] = var;
         }
     }
     if clone {
         for i in 0..3 {
             xn[CP + i] = x[P + i];
             xn[CATT + i] = x[ATT + i];
-            f[(CP + i, CP + i)] = 0.0;
-            f[(CATT + i, CATT + i)] = 0.0;
-            f[(CP + i, P + i)] = 1.0;
-            f[(CATT + i, ATT + i)] = 1.0;
-            q[(CP + i, CP + i)] = CLONE_JITTER * CLONE_JITTER;
-            q[(CATT + i, CATT + i)] = CLONE_JITTER * CLONE_JITTER;
+            f.set_row(CP + i, &[(P + i, 1.0)]);
+            f.set_row(CATT + i, &[(ATT + i, 1.0)]);
+            q[CP + i] = CLONE_JITTER * CLONE_JITTER;
+            q[CATT + i] = CLONE_JITTER * CLONE_JITTER;
         }
     }
-    (xn, f, q)
 }
 
-/// One prediction step over `dt` (>= 0), driven by the IMU sample `input` where the parameters
-/// make it an input: the predicted mean, the Jacobian `F` and the process noise `Q`. With `clone`
-/// the clone blocks take the pose before the step.
+/// One prediction step over `dt` (>= 0) into `step`, driven by the IMU sample `input` where the
+/// parameters make it an input. With `clone` the clone blocks take the pose before the step.
+pub fn predict_into(
+    p: &ModelParams,
+    x: &DVector<f64>,
+    dt: f64,
+    clone: bool,
+    input: Option<&ImuInput>,
+    step: &mut Step,
+) {
+    step.q_terms.clear();
+    let Some(u) = input.filter(|_| p.gyro_input || p.accel_input) else {
+        integrate(p, x, dt, clone, &mut step.x, &mut step.f, &mut step.q_diag);
+        return;
+    };
+    let Step {
+        x: xn,
+        f,
+        q_diag,
+        q_terms,
+        x_ref,
+        f_ref,
+        f_int,
+        q_ref,
+    } = step;
+    refresh(p, x, u, x_ref, f_ref, q_ref);
+    integrate(p, x_ref, dt, clone, xn, f_int, q_diag);
+    // F = F_int F_ref; Q = Q_int + F_int Q_ref F_int^T, Q_ref diagonal on the refreshed rows: each
+    // a rank-one term with column r of F_int
+    f_int.then_into(f_ref, f);
+    for &(r, var) in q_ref.iter() {
+        q_terms.push((var, SparseCol::of(f_int, r)));
+    }
+}
+
+/// [`predict_into`] with dense matrices (for tests and the dynamic filter): `(x, F, Q)`.
 pub fn predict(
     p: &ModelParams,
     x: &DVector<f64>,
@@ -160,28 +285,10 @@ pub fn predict(
     clone: bool,
     input: Option<&ImuInput>,
 ) -> (DVector<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let Some(u) = input.filter(|_| p.gyro_input || p.accel_input) else {
-        return integrate(p, x, dt, clone);
-    };
-    let (xr, rows, fr, qr) = refresh(p, x, u);
-    let (xn, fi, mut q) = integrate(p, &xr, dt, clone);
-    // F = F_int F_ref, where F_ref differs from the identity only in `rows`
-    let mut f = fi.clone();
-    for &r in &rows {
-        for c in 0..idx::N {
-            let d = fr[(r, c)] - if r == c { 1.0 } else { 0.0 };
-            if d != 0.0 {
-                for i in 0..idx::N {
-                    f[(i, c)] += fi[(i, r)] * d;
-                }
-            }
-        }
-    }
-    // Q = Q_int + F_int Q_ref F_int^T, Q_ref nonzero only in `rows`
-    let fc = fi.select_columns(&rows);
-    let qrr = qr.select_rows(&rows).select_columns(&rows);
-    q += &fc * qrr * fc.transpose();
-    (xn, f, q)
+    let mut step = Step::default();
+    predict_into(p, x, dt, clone, input, &mut step);
+    let q = step.q_dense();
+    (step.x, step.f.to_dense(), q)
 }
 
 #[cfg(test)]
@@ -255,11 +362,25 @@ mod tests {
             gyro: Vector3::new(0.02, 0.01, -0.3),
             accel: Vector3::new(0.1, 0.0, 9.8),
         };
-        let (_, _, q) = predict(&params, &x, 0.01, false, Some(&u));
-        let (xr, _, _, qr) = refresh(&params, &x, &u);
-        let (_, fi, qi) = integrate(&params, &xr, 0.01, false);
-        let dense = &fi * qr * fi.transpose() + qi;
+        let (_, f, q) = predict(&params, &x, 0.01, false, Some(&u));
+        let (mut xr, mut fr, mut qr) = (DVector::zeros(idx::N), Transition::identity(), Vec::new());
+        refresh(&params, &x, &u, &mut xr, &mut fr, &mut qr);
+        let (mut xn, mut fi, mut qi) = (
+            DVector::zeros(idx::N),
+            Transition::identity(),
+            [0.0; idx::N],
+        );
+        integrate(&params, &xr, 0.01, false, &mut xn, &mut fi, &mut qi);
+        let fi = fi.to_dense();
+        let mut qref = DMatrix::zeros(idx::N, idx::N);
+        for (r, v) in qr {
+            qref[(r, r)] = v;
+        }
+        let dense =
+            &fi * qref * fi.transpose() + DMatrix::from_diagonal(&DVector::from_row_slice(&qi));
         assert!((q - dense).abs().max() < 1e-15);
+        // and F = F_int F_ref
+        assert!((f - &fi * fr.to_dense()).abs().max() < 1e-15);
     }
 
     #[test]

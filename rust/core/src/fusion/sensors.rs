@@ -441,5 +441,4 @@ mod tests {
         assert!((Vector3::new(z[0], z[1], z[2]) - t).norm() < 1e-12);
         assert!((back.matrix() - rrel).abs().max() < 1e-12);
     }
-
 }

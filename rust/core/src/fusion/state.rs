@@ -55,7 +55,6 @@ pub mod idx {
     pub const N: usize = 30;
 }
 
-
 pub(crate) fn v3(x: &DVector<f64>, i: usize) -> Vector3<f64> {
     Vector3::new(x[i], x[i + 1], x[i + 2])
 }

@@ -115,14 +115,29 @@ impl Constraints {
             ("still_shift_ratio", self.still_shift_ratio),
             ("still_odometry_speed", self.still_odometry_speed),
             ("still_odometry_rate", self.still_odometry_rate),
-            ("manoeuvre_acceleration_sigma", self.manoeuvre_acceleration_sigma),
+            (
+                "manoeuvre_acceleration_sigma",
+                self.manoeuvre_acceleration_sigma,
+            ),
             ("manoeuvre_window_s", self.manoeuvre_window_s),
         ] {
             check_range(name, v, 0.0, 1e6, true)?;
         }
         check_range("manoeuvre_s", self.manoeuvre_s, 0.0, 1e6, false)?;
-        check_range("manoeuvre_velocity_noise", self.manoeuvre_velocity_noise, 0.0, 1e6, false)?;
-        check_range("manoeuvre_probability", self.manoeuvre_probability, 0.5, 1.0 - 1e-12, false)?;
+        check_range(
+            "manoeuvre_velocity_noise",
+            self.manoeuvre_velocity_noise,
+            0.0,
+            1e6,
+            false,
+        )?;
+        check_range(
+            "manoeuvre_probability",
+            self.manoeuvre_probability,
+            0.5,
+            1.0 - 1e-12,
+            false,
+        )?;
         Ok(())
     }
 }
@@ -159,13 +174,12 @@ impl StillDetector {
         }
     }
 
-    /// An IMU sample at `t` (body frame) with the current gyro bias estimate; returns whether the
-    /// rover is still now.
+    /// An IMU sample at `t` (body frame) with the current gyro bias estimate and the sensors'
+    /// standard deviations per sample, `(gyro, accel)`; returns whether the rover is still now.
     pub fn imu(
         &mut self,
         c: &Constraints,
-        gyro_sigma: f64,
-        accel_sigma: f64,
+        (gyro_sigma, accel_sigma): (f64, f64),
         t: f64,
         gyro: Vector3<f64>,
         accel: Vector3<f64>,
@@ -284,7 +298,7 @@ mod tests {
                 + Vector3::new(0.0, 0.0, rate);
             let accel = Vector3::new(0.0, 0.0, 9.81)
                 + Vector3::new(lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)) * sa;
-            decisions.push((t, d.imu(&c, sg, sa, t, gyro, accel, bias)));
+            decisions.push((t, d.imu(&c, (sg, sa), t, gyro, accel, bias)));
         }
         let frac = |lo: f64, hi: f64| {
             let v: Vec<bool> = decisions
@@ -302,6 +316,6 @@ mod tests {
         // odometry vetoes a still-looking IMU
         d.odometry(&c, 10.0, 0.1, 0.0);
         let g = bias;
-        assert!(!d.imu(&c, sg, sa, 10.008, g, Vector3::new(0.0, 0.0, 9.81), bias));
+        assert!(!d.imu(&c, (sg, sa), 10.008, g, Vector3::new(0.0, 0.0, 9.81), bias));
     }
 }
