@@ -40,6 +40,7 @@ every stream's shapes and timestamps.
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import zipfile
@@ -48,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_write
+from ._io import atomic_write, open_regular
 from ._validate import timestamps
 from .errors import FileFormatError, InputError
 from .trajectory import Trajectory
@@ -168,7 +169,7 @@ class SensorLog:
 
     Raises:
         InputError: a stream or field that breaks the rules in the module docstring, or ``meta`` that
-            JSON cannot represent.
+            is not a mapping JSON can represent.
     """
 
     __slots__ = ("_streams", "meta")
@@ -185,11 +186,15 @@ class SensorLog:
                 raise InputError(f"streams[{name!r}]: expected a mapping with timestamps 't' and fields")
             fields = {k: v for k, v in value.items() if k != "t"}
             built[name] = Stream(name, value["t"], fields)
+        if meta is not None and not isinstance(meta, Mapping):
+            raise InputError(f"meta: expected a mapping (a dict), got {type(meta).__name__}")
         meta = {} if meta is None else dict(meta)
         try:
             json.dumps(meta, allow_nan=False)
         except (TypeError, ValueError) as exc:
             raise InputError(f"meta: expected JSON-serialisable values without NaN ({exc})") from None
+        except RecursionError:
+            raise InputError("meta: nested too deeply to be written as JSON") from None
         self._streams = built
         self.meta = meta
 
@@ -308,49 +313,170 @@ class SensorLog:
     def load(cls, path: str | os.PathLike[str]) -> SensorLog:
         """Read a log written by :meth:`save`.
 
+        Nothing is allocated before it is checked: every member's declared shape must match the bytes
+        the zip says it holds, those bytes must fit the file's real size, and the whole log must fit
+        in this machine's memory.
+
         Raises:
             FileNotFoundError: no such file.
-            FileFormatError: truncated or corrupt (bad zip, CRC mismatch), not a solero log, written by
-                a newer schema, or with streams that break the rules; the message names the file.
+            FileFormatError: not a regular file (a directory, FIFO or device), truncated or corrupt
+                (bad zip, CRC mismatch), not a solero log, written by a newer schema, declaring more
+                data than the file can hold or the machine's memory, or with streams that break the
+                rules; the message names the file.
         """
         p = Path(path)
-        if not p.is_file():
-            raise FileNotFoundError(f"{p}: no such file")
+        with open_regular(p, "a SensorLog .npz file") as fh:
+            try:
+                with zipfile.ZipFile(fh) as zf:
+                    members = _Members(zf, p, os.fstat(fh.fileno()).st_size)
+                    header = _read_header(members, p)
+                    names = [f"{name}/{key}" for name, fields in header["streams"].items() for key in ["t", *fields]]
+                    members.check_budget(names)
+                    streams = {
+                        name: {key: members.read(f"{name}/{key}") for key in ["t", *fields]}
+                        for name, fields in header["streams"].items()
+                    }
+            except FileFormatError:
+                raise
+            except (
+                zipfile.BadZipFile,
+                EOFError,
+                OSError,
+                KeyError,
+                ValueError,
+                TypeError,
+                UnicodeDecodeError,
+                AttributeError,
+                RecursionError,
+            ) as exc:
+                raise FileFormatError(
+                    f"{p}: truncated, corrupt or not a solero SensorLog ({type(exc).__name__}: {exc})"
+                ) from None
         try:
-            # Open the file ourselves: np.load leaks its handle when the zip is unreadable.
-            with open(p, "rb") as fh, np.load(fh, allow_pickle=False) as npz:
-                if _HEADER not in npz.files:
-                    raise FileFormatError(f"{p}: not a solero SensorLog (no {_HEADER} member; a foreign .npz file?)")
-                header = json.loads(npz[_HEADER].tobytes().decode("utf-8"))
-                if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-                    raise FileFormatError(f"{p}: not a solero SensorLog (format {header.get('format')!r})")
-                version = header.get("schema_version")
-                if not isinstance(version, int) or version < 1:
-                    raise FileFormatError(f"{p}: invalid schema version {version!r}")
-                if version > SCHEMA_VERSION:
-                    raise FileFormatError(
-                        f"{p}: written with SensorLog schema {version}, newer than this solero's {SCHEMA_VERSION}; upgrade solero to read it"
-                    )
-                streams: dict[str, dict[str, np.ndarray]] = {}
-                for name, fields in header["streams"].items():
-                    streams[name] = {key: npz[f"{name}/{key}"] for key in ["t", *fields]}
-                meta = header.get("meta", {})
-        except FileFormatError:
-            raise
-        except (
-            zipfile.BadZipFile,
-            EOFError,
-            OSError,
-            KeyError,
-            ValueError,
-            TypeError,
-            UnicodeDecodeError,
-            AttributeError,
-        ) as exc:
-            raise FileFormatError(
-                f"{p}: truncated, corrupt or not a solero SensorLog ({type(exc).__name__}: {exc})"
-            ) from None
-        try:
-            return cls(streams, meta)
+            return cls(streams, header["meta"])
         except InputError as exc:
             raise FileFormatError(f"{p}: {exc}") from None
+
+
+#: Largest ``__header__`` accepted, bytes: the JSON of stream names and metadata, kilobytes in practice.
+MAX_HEADER_BYTES = 64 * 2**20
+#: Deflate cannot expand data more than 1032-fold; a member declaring more is lying about its size.
+_MAX_DEFLATE_RATIO = 1100
+
+
+def _memory_bytes() -> int | None:
+    """This machine's physical memory, bytes (None where the platform does not say)."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+class _Members:
+    """The ``.npy`` members of a SensorLog's zip, each checked before a byte of it is allocated."""
+
+    def __init__(self, zf: zipfile.ZipFile, path: Path, archive_bytes: int) -> None:
+        self.zf, self.path, self.archive_bytes = zf, path, archive_bytes
+        self._declared: dict[str, tuple[tuple[int, ...], bool, np.dtype, int]] = {}
+
+    def declared(self, name: str) -> tuple[tuple[int, ...], bool, np.dtype, int]:
+        """``(shape, fortran_order, dtype, data bytes)`` from the member's ``.npy`` header, checked
+        against the sizes in the zip's directory and the file's own size."""
+        if name in self._declared:
+            return self._declared[name]
+        p = self.path
+        try:
+            info = self.zf.getinfo(f"{name}.npy")
+        except KeyError:
+            raise FileFormatError(f"{p}: member {name!r} is missing (the header lists it)") from None
+        if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+            raise FileFormatError(
+                f"{p}: member {name!r} uses zip compression method {info.compress_type}; expected stored or deflated"
+            )
+        limit = (
+            info.compress_size if info.compress_type == zipfile.ZIP_STORED else _MAX_DEFLATE_RATIO * info.compress_size
+        )
+        if info.compress_size > self.archive_bytes or info.file_size > limit + 1024:
+            raise FileFormatError(
+                f"{p}: member {name!r} declares {info.file_size} bytes from {info.compress_size} stored bytes "
+                f"in a {self.archive_bytes}-byte file; it cannot hold them"
+            )
+        with self.zf.open(info) as m:
+            version = np.lib.format.read_magic(m)
+            if version == (1, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_1_0(m)
+            elif version == (2, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_2_0(m)
+            else:
+                raise FileFormatError(f"{p}: member {name!r} is .npy format {version}, expected 1.0 or 2.0")
+            header_bytes = m.tell()
+        if dtype.hasobject or dtype.kind not in "fiub" or dtype.itemsize == 0:
+            raise FileFormatError(
+                f"{p}: member {name!r} has dtype {dtype}; a SensorLog holds numbers and booleans only"
+            )
+        if any(d < 0 for d in shape):
+            raise FileFormatError(f"{p}: member {name!r} declares a negative shape {shape}")
+        nbytes = math.prod(shape) * dtype.itemsize  # Python integers: no overflow
+        if nbytes != info.file_size - header_bytes:
+            raise FileFormatError(
+                f"{p}: member {name!r} declares shape {shape} of {dtype} ({nbytes} bytes) but holds "
+                f"{info.file_size - header_bytes} bytes"
+            )
+        self._declared[name] = (shape, fortran, dtype, nbytes)
+        return self._declared[name]
+
+    def check_budget(self, names: list[str]) -> None:
+        """Refuse a log whose arrays together exceed this machine's memory, before reading any."""
+        total = sum(self.declared(n)[3] for n in names)
+        memory = _memory_bytes()
+        if memory is not None and total > memory:
+            raise FileFormatError(
+                f"{self.path}: its arrays need {total / 2**30:.1f} GiB, more than this machine's "
+                f"{memory / 2**30:.1f} GiB of memory"
+            )
+
+    def read(self, name: str) -> np.ndarray:
+        """The member's array, of the checked shape and dtype."""
+        shape, _, dtype, _ = self.declared(name)
+        with self.zf.open(f"{name}.npy") as m:
+            arr = np.lib.format.read_array(m, allow_pickle=False)
+        if arr.shape != shape or arr.dtype != dtype:  # the header did not change between two reads
+            raise FileFormatError(f"{self.path}: member {name!r} changed while it was read")
+        return arr
+
+
+def _read_header(members: _Members, p: Path) -> dict:
+    """The ``__header__`` JSON, its format name, schema version, streams and meta checked."""
+    if f"{_HEADER}.npy" not in members.zf.namelist():
+        raise FileFormatError(f"{p}: not a solero SensorLog (no {_HEADER} member; a foreign .npz file?)")
+    shape, _, dtype, nbytes = members.declared(_HEADER)
+    if dtype != np.uint8 or len(shape) != 1:
+        raise FileFormatError(f"{p}: {_HEADER} is not UTF-8 JSON bytes (dtype {dtype}, shape {shape})")
+    if nbytes > MAX_HEADER_BYTES:
+        raise FileFormatError(f"{p}: {_HEADER} is {nbytes} bytes, more than the {MAX_HEADER_BYTES} a header may have")
+    try:
+        header = json.loads(members.read(_HEADER).tobytes().decode("utf-8"))
+    except RecursionError:
+        raise FileFormatError(f"{p}: {_HEADER} nests its JSON too deeply to be a SensorLog header") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise FileFormatError(f"{p}: {_HEADER} is not UTF-8 JSON ({exc})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+        fmt = header.get("format") if isinstance(header, dict) else type(header).__name__
+        raise FileFormatError(f"{p}: not a solero SensorLog (format {fmt!r})")
+    version = header.get("schema_version")
+    # bool is an int in Python: `true` must not read as version 1.
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise FileFormatError(f"{p}: invalid schema version {version!r}; expected an integer >= 1")
+    if version > SCHEMA_VERSION:
+        raise FileFormatError(
+            f"{p}: written with SensorLog schema {version}, newer than this solero's {SCHEMA_VERSION}; upgrade solero to read it"
+        )
+    streams = header.get("streams")
+    if not isinstance(streams, dict) or not all(
+        isinstance(k, str) and isinstance(v, list) and all(isinstance(f, str) for f in v) for k, v in streams.items()
+    ):
+        raise FileFormatError(f"{p}: header 'streams': expected {{name: [field, ...]}}")
+    meta = header.setdefault("meta", {})
+    if not isinstance(meta, dict):
+        raise FileFormatError(f"{p}: header 'meta': expected a JSON object, got {type(meta).__name__}")
+    return header
