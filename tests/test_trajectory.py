@@ -56,7 +56,7 @@ def test_covariance_rules():
     with pytest.raises(InputError, match="symmetric"):
         Trajectory(tr.t, tr.poses, bad)
     bad = -cov
-    with pytest.raises(InputError, match="non-negative"):
+    with pytest.raises(InputError, match="positive semi-definite"):
         Trajectory(tr.t, tr.poses, bad)
 
 

@@ -12,13 +12,14 @@ row-major ``[R | t]``, with an optional times file), EuRoC ground-truth CSV (nan
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 
 import numpy as np
 
 from . import _core
-from ._io import atomic_write
+from ._io import atomic_write, open_regular
 from ._validate import float_array, timestamps
 from .errors import FileFormatError, InputError
 
@@ -30,10 +31,8 @@ PathLike = str | os.PathLike[str]
 def _read_rows(path: PathLike, ncols: int, fmt: str, delimiter: str | None = None) -> np.ndarray:
     """Numeric rows of a text file, skipping blank lines and ``#`` comments."""
     p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"{p}: no such file")
     rows = []
-    with open(p, encoding="utf-8", errors="replace") as fh:
+    with io.TextIOWrapper(open_regular(p, f"a text file ({fmt})"), encoding="utf-8", errors="replace") as fh:
         for lineno, line in enumerate(fh, start=1):
             text = line.strip()
             if not text or text.startswith("#") or text.startswith("%"):
@@ -55,19 +54,53 @@ def _read_rows(path: PathLike, ncols: int, fmt: str, delimiter: str | None = Non
     return arr
 
 
+#: Relative tolerance of the covariance checks: asymmetry and negative eigenvalues up to this fraction
+#: of a matrix's largest entry are rounding (an EIF's inverted information matrix has some).
+_COV_RTOL = 1e-9
+
+
+def _covariances(value: object, n: int) -> np.ndarray:
+    """``value`` as ``(n, 6, 6)`` read-only covariances, each symmetric positive semi-definite.
+
+    Raises:
+        InputError: wrong shape, NaN/infinity, an asymmetric or indefinite matrix (named by index).
+    """
+    cov = float_array(value, "covariance", (n, 6, 6), copy=True)
+    scale = np.max(np.abs(cov), axis=(1, 2), initial=0.0)  # per matrix: one large matrix hides no small one
+    asym = np.max(np.abs(cov - np.swapaxes(cov, 1, 2)), axis=(1, 2), initial=0.0)
+    bad = np.flatnonzero(asym > _COV_RTOL * scale)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"covariance: expected symmetric 6x6 matrices, covariance[{i}] has max |C - C^T| = {asym[i]:.3g} "
+            f"(largest entry {scale[i]:.3g})"
+        )
+    lowest = np.linalg.eigvalsh(cov)[:, 0]
+    bad = np.flatnonzero(lowest < -_COV_RTOL * scale)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"covariance: expected positive semi-definite matrices, covariance[{i}] has the eigenvalue "
+            f"{lowest[i]:.3g} (largest entry {scale[i]:.3g})"
+        )
+    cov.flags.writeable = False
+    return cov
+
+
 class Trajectory:
     """Timestamped poses ``world_from_body``, optionally with covariances.
 
     Args:
         t: timestamps ``(N,)``, seconds, strictly increasing.
         poses: ``(N, 7)`` rows ``x y z qw qx qy qz`` (m; quaternions are normalised, zero ones refused).
-        covariance: optional ``(N, 6, 6)`` over ``(x, y, z, rx, ry, rz)`` (see the module docstring),
-            symmetric with a non-negative diagonal.
+        covariance: optional ``(N, 6, 6)`` over ``(x, y, z, rx, ry, rz)`` (see the module docstring):
+            finite, symmetric and positive semi-definite, each within ``1e-9`` of its own largest
+            entry (so rounding passes and an indefinite matrix does not).
         name: a label for reports and plots.
 
     Raises:
         InputError: wrong shapes, NaN/infinity, non-increasing timestamps, zero quaternions, or a
-            covariance that is not symmetric with a non-negative diagonal.
+            covariance that is not symmetric positive semi-definite (the message names the matrix).
     """
 
     __slots__ = ("_cov", "_poses", "_t", "name")
@@ -82,16 +115,7 @@ class Trajectory:
         # Renormalise only what is not unit already, so that a file round trip is bit-exact.
         off = np.abs(norms - 1.0) > 1e-14
         pp[off, 3:] /= norms[off, None]
-        cov = None
-        if covariance is not None:
-            cov = float_array(covariance, "covariance", (len(tt), 6, 6), copy=True)
-            asym = np.max(np.abs(cov - np.swapaxes(cov, 1, 2)), initial=0.0)
-            scale = max(1.0, float(np.max(np.abs(cov), initial=0.0)))
-            if asym > 1e-9 * scale:
-                raise InputError(f"covariance: expected symmetric 6x6 matrices, max |C - C^T| = {asym:.3g}")
-            if np.any(np.diagonal(cov, axis1=1, axis2=2) < 0):
-                raise InputError("covariance: expected non-negative variances on the diagonal")
-            cov.flags.writeable = False
+        cov = None if covariance is None else _covariances(covariance, len(tt))
         tt.flags.writeable = False
         pp.flags.writeable = False
         self._t, self._poses, self._cov = tt, pp, cov
@@ -201,7 +225,8 @@ class Trajectory:
 
         Raises:
             FileNotFoundError: no such file.
-            FileFormatError: a line without 8 numbers, NaN, no data, or non-increasing timestamps.
+            FileFormatError: not a regular file (a directory, FIFO or device), a line without 8 numbers,
+                NaN, no data, or non-increasing timestamps.
         """
         rows = _read_rows(path, 8, "TUM: t x y z qx qy qz qw")
         poses = np.hstack([rows[:, 1:4], rows[:, 7:8], rows[:, 4:7]])
@@ -226,8 +251,8 @@ class Trajectory:
                 ``0, 1, 2, ...`` (KITTI files carry no time; evaluation then pairs poses by index).
 
         Raises:
-            FileFormatError: a line without 12 numbers, a rotation block that is not a rotation, or
-                a times file whose length differs from the pose count.
+            FileFormatError: not a regular file, a line without 12 numbers, a rotation block that is not
+                a rotation, or a times file whose length differs from the pose count.
         """
         rows = _read_rows(path, 12, "KITTI: r11 r12 r13 tx r21 r22 r23 ty r31 r32 r33 tz")
         m = rows.reshape(-1, 3, 4)
@@ -258,13 +283,16 @@ class Trajectory:
         ``duplicates`` as for :meth:`from_tum`.
 
         Raises:
-            FileFormatError: fewer than 8 columns, non-numeric fields, or non-increasing timestamps.
+            FileNotFoundError: no such file.
+            FileFormatError: not a regular file, fewer than 8 columns, non-numeric fields, or
+                non-increasing timestamps.
         """
         p = Path(path)
-        if not p.is_file():
-            raise FileNotFoundError(f"{p}: no such file")
         try:
-            raw = np.loadtxt(p, delimiter=",", comments="#", ndmin=2)
+            with open_regular(p, "a EuRoC CSV file") as fh:
+                raw = np.loadtxt(fh, delimiter=",", comments="#", ndmin=2)
+        except FileFormatError:
+            raise
         except ValueError as exc:
             raise FileFormatError(f"{p}: not a EuRoC CSV ({exc})") from None
         if raw.shape[0] == 0 or raw.shape[1] < 8:
