@@ -7,13 +7,15 @@ argument and what was expected.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
 
-__all__ = ["float_array", "timestamps"]
+__all__ = ["float_array", "output_dir", "timestamps"]
 
 
 def _shape_text(shape: Sequence[int | None]) -> str:
@@ -76,3 +78,31 @@ def timestamps(value: object, name: str, *, min_len: int = 0, copy: bool = False
                 f"does not follow {name}[{i - 1}] = {float(t[i - 1])!r}"
             )
     return t
+
+
+def output_dir(value: str | os.PathLike[str], name: str, *, create: bool = True) -> Path:
+    """``value`` as a folder to write into, created (with its parents) when ``create``.
+
+    Without ``create`` only what can be told without touching the disk is checked: that neither the
+    path nor any existing ancestor of it is something other than a folder.
+
+    Raises:
+        InputError: the path, or one of its parents, is an existing file (or anything but a folder),
+            or the folder cannot be created (permissions, a read-only file system).
+    """
+    if not isinstance(value, (str, os.PathLike)):
+        raise InputError(f"{name}: expected a folder path, got {type(value).__name__}")
+    if os.fspath(value) == "":
+        raise InputError(f"{name}: expected a folder, got an empty path")
+    out = Path(value)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{name}: {out} exists and is not a folder; expected a folder to write into")
+    blocker = next((p for p in out.parents if p.exists() and not p.is_dir()), None)
+    if blocker is not None:
+        raise InputError(f"{name}: {out} cannot be a folder: {blocker} exists and is not a folder")
+    if create:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"{name}: cannot create the folder {out} ({exc.strerror or exc})") from None
+    return out

@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from . import __version__
+from ._validate import output_dir
 from .errors import InputError, SoleroError
 
 
@@ -184,6 +185,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``solero``; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
+        if args.command in ("reproduce", "sweep"):
+            output_dir(args.out, "--out", create=False)  # before any work: an existing file is not a folder
         if args.command == "reproduce":
             from .report import reproduce
 
@@ -211,10 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{len(r['ran'])} cell(s) run, {len(r['skipped'])} already done; table: {r['table']}")
             return 0
         if args.command == "fuse":
-            try:
-                return _fuse(args)
-            except OSError as exc:  # a missing input, an unwritable output: one line, no traceback
-                raise InputError(str(exc)) from None
+            return _fuse(args)
         if args.command == "experiments":
             from .experiments import PAPER_CLAIMS, registry
 
@@ -227,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 mark = "registered" if c.experiment in exps else "not yet"
                 print(f"  {c.id:26s} {c.section:18s} -> {c.experiment} ({mark})")
             return 0
-    except SoleroError as exc:
+    except (SoleroError, OSError) as exc:  # bad input, a missing input, an unwritable output: one line
         print(f"solero: error: {exc}", file=sys.stderr)
         return 2
     return 2

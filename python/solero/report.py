@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from . import __version__
 from ._io import atomic_write
+from ._validate import output_dir
 from .errors import InputError
 from .experiments import PAPER_CLAIMS, ClaimResult, Context, ExperimentResult, registry
 
@@ -82,7 +83,8 @@ def reproduce(
         The content of ``metrics.json``.
 
     Raises:
-        InputError: an unknown experiment name in ``only``.
+        InputError: an unknown experiment name in ``only``, or an ``out_dir`` that is an existing
+            file (or under one) or cannot be created.
     """
     experiments = registry()
     if only:
@@ -90,8 +92,7 @@ def reproduce(
         if unknown:
             raise InputError(f"only: unknown experiment(s) {unknown}; registered: {sorted(experiments) or 'none yet'}")
         experiments = {n: experiments[n] for n in only}
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(out_dir, "out_dir")
     results: dict[str, dict] = {}
     verdicts: dict[str, ClaimResult] = {}
     bar = tqdm(experiments.values(), desc="solero reproduce", unit="exp", disable=not progress or not experiments)

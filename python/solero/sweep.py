@@ -19,7 +19,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from ._io import atomic_write
+from ._io import atomic_write, open_regular
+from ._validate import output_dir
 from .errors import InputError
 
 __all__ = ["Cell", "grid", "run_sweep", "tidy_table"]
@@ -115,10 +116,11 @@ def _save(out_dir: Path, cell: Cell, result: dict) -> None:
 
 def _load(path: Path) -> dict | None:
     try:
-        with open(path) as fh:
-            return json.load(fh)
-    except (OSError, json.JSONDecodeError):
-        return None  # a foreign or damaged file: the cell runs again
+        with open_regular(path, "a cell's JSON result") as fh:
+            result = json.load(fh)
+    except (OSError, ValueError, RecursionError):  # FileFormatError (a FIFO, say) and JSON errors are ValueErrors
+        return None  # missing, foreign or damaged: the cell runs again (and its file is replaced)
+    return result if isinstance(result, dict) else None
 
 
 def run_sweep(
@@ -143,12 +145,16 @@ def run_sweep(
 
     Returns:
         ``{"ran": [...keys], "skipped": [...keys], "table": path, "figures": [...]}``.
+
+    Raises:
+        InputError: ``workers`` not an integer >= 1, or an ``out_dir`` that is an existing file (or
+            under one) or cannot be created.
     """
-    out = Path(out_dir)
-    (out / "cells").mkdir(parents=True, exist_ok=True)
-    cells = list(cells)
-    if not isinstance(workers, int) or workers < 1:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
+    out = output_dir(out_dir, "out_dir")
+    output_dir(out / "cells", "out_dir")
+    cells = list(cells)
     todo = [c for c in cells if _load(out / "cells" / f"{c.key}.json") is None]
     skipped = [c.key for c in cells if c not in todo]
     ran: list[str] = []
