@@ -34,7 +34,6 @@ import json
 import os
 import platform
 import statistics
-import subprocess
 import sys
 import time
 import tracemalloc
@@ -52,6 +51,7 @@ import bench_vision  # noqa: E402
 
 import solero  # noqa: E402
 from solero import fusion, vision  # noqa: E402
+from solero._provenance import build_provenance, describe  # noqa: E402
 from solero.reference import opencv_vme  # noqa: E402
 from solero.reference.filterpy_ekf import ReferenceEKF  # noqa: E402
 from solero.sim import Terrain, load_geometry  # noqa: E402
@@ -95,12 +95,9 @@ def machine() -> dict:
         except importlib.metadata.PackageNotFoundError:
             pass
     src = Path(solero.__file__).resolve().parent
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(src), "describe", "--always", "--dirty"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
+    # The commit solero was built from (its checkout or its build record), never that of whatever
+    # repository happens to enclose an installed copy.
+    source = build_provenance()
     return {
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
         "cpu": cpu,
@@ -108,7 +105,12 @@ def machine() -> dict:
         "arch": platform.machine(),
         "os": platform.platform(),
         "versions": versions,
-        "solero": {"version": solero.__version__, "source": str(src), "commit": commit},
+        "solero": {
+            "version": solero.__version__,
+            "source": str(src),
+            "commit": describe(source),
+            "commit_from": source["from"],
+        },
         "load_average_start": list(os.getloadavg()),
     }
 

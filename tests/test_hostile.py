@@ -482,3 +482,278 @@ def test_every_numeric_filter_param_refuses_absurd_values(value):
         with pytest.raises(InputError) as exc:
             fusion.FilterParams(**{name: value})
         assert name in str(exc.value).split(":")[0], (name, str(exc.value))
+
+
+# ------------------------------------------------------------ finding: "commit unknown" provenance
+REPO = Path(__file__).resolve().parent.parent
+
+
+def git(cwd: Path, *args: str) -> str:
+    env = dict(
+        os.environ, GIT_AUTHOR_NAME="t", GIT_AUTHOR_EMAIL="t@t", GIT_COMMITTER_NAME="t", GIT_COMMITTER_EMAIL="t@t"
+    )
+    return subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, check=True, env=env).stdout.strip()
+
+
+def make_repo(root: Path, files: dict[str, str]) -> str:
+    """A git repository at ``root`` with ``files`` committed; returns the commit."""
+    root.mkdir(parents=True, exist_ok=True)
+    git(root, "init", "-q")
+    for rel, text in files.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    git(root, "add", ".")
+    git(root, "commit", "-q", "-m", "c")
+    return git(root, "rev-parse", "HEAD")
+
+
+def is_solero_checkout(root: Path) -> bool:
+    from solero._provenance import checkout_commit
+
+    return checkout_commit(root) is not None
+
+
+needs_git = pytest.mark.skipif(
+    subprocess.run(["git", "--version"], capture_output=True).returncode != 0, reason="git is not installed"
+)
+
+
+@needs_git
+def test_provenance_of_a_source_checkout_is_its_head(tmp_path):
+    """A package whose own folder is python/solero of a solero checkout reports that checkout's HEAD,
+    and whether tracked files were changed."""
+    from solero._provenance import build_provenance, describe
+
+    root = tmp_path / "clone"
+    commit = make_repo(root, {"pyproject.toml": "", "python/solero/__init__.py": "", "README.md": "x"})
+    got = build_provenance(root / "python" / "solero")
+    assert got == {"commit": commit, "dirty": False, "from": "source checkout"}
+    assert describe(got) == commit[:12]
+    (root / "README.md").write_text("changed")
+    assert build_provenance(root / "python" / "solero")["dirty"] is True
+    assert describe(build_provenance(root / "python" / "solero")) == f"{commit[:12]} with uncommitted changes"
+
+
+@needs_git
+def test_provenance_never_reports_an_enclosing_repository(tmp_path):
+    """Finding: the benches reported the commit of whatever git repository encloses the installed
+    package. An installed copy inside some other repository (a venv in a project), or a
+    python/solero folder deep inside a repository that is not solero's checkout, knows no commit."""
+    from solero._provenance import build_provenance
+
+    project = tmp_path / "project"
+    make_repo(project, {"main.py": "print('not solero')"})
+    installed = project / ".venv" / "lib" / "python3.11" / "site-packages" / "solero"
+    vendored = project / "vendor" / "python" / "solero"
+    for pkg in (installed, vendored):
+        pkg.mkdir(parents=True)
+        (pkg / "__init__.py").write_text("")
+    assert git(project, "rev-parse", "--show-toplevel"), "the premise: both lie inside a repository"
+    for pkg in (installed, vendored):
+        assert build_provenance(pkg) == {"commit": None, "dirty": None, "from": None}
+
+
+def test_provenance_of_an_install_is_its_build_record(tmp_path):
+    """Finding: the report said "commit unknown" for an install from a clone. The installed package
+    carries the record its build wrote; a malformed record is not believed."""
+    from solero._provenance import BUILD_INFO, build_provenance, describe
+
+    pkg = tmp_path / "site-packages" / "solero"
+    pkg.mkdir(parents=True)
+    assert describe(build_provenance(pkg)) == "unknown"
+    commit = "0123456789abcdef0123456789abcdef01234567"
+    (pkg / BUILD_INFO).write_text(
+        json.dumps({"commit": commit, "dirty": False, "built_utc": "2026-12-17T00:00:00+00:00"})
+    )
+    assert build_provenance(pkg) == {"commit": commit, "dirty": False, "from": "build record"}
+    for bad in ('{"commit": "HEAD"}', "[1]", "{", "[" * 100_000):
+        (pkg / BUILD_INFO).write_text(bad)
+        assert build_provenance(pkg)["commit"] is None
+
+
+def test_provenance_of_a_pip_vcs_install(tmp_path, monkeypatch):
+    """pip's PEP 610 record of a ``git+`` install names the commit, for this very copy only."""
+    from importlib import metadata
+
+    from solero._provenance import build_provenance
+
+    pkg = tmp_path / "site" / "solero"
+    pkg.mkdir(parents=True)
+    commit = "fedcba9876543210fedcba9876543210fedcba98"
+
+    class Dist:
+        def __init__(self, where):
+            self.where = where
+
+        def locate_file(self, rel):
+            return self.where / rel
+
+        def read_text(self, name):
+            return json.dumps({"url": "https://host/solero.git", "vcs_info": {"vcs": "git", "commit_id": commit}})
+
+    monkeypatch.setattr(metadata, "distribution", lambda name: Dist(pkg.parent))
+    assert build_provenance(pkg) == {"commit": commit, "dirty": None, "from": "pip's install record"}
+    monkeypatch.setattr(metadata, "distribution", lambda name: Dist(tmp_path / "elsewhere"))
+    assert build_provenance(pkg)["commit"] is None, "pip's record of another copy is not this one's"
+
+
+@needs_git
+@pytest.mark.skipif(not (REPO / ".git").exists(), reason="the tests are not in a git checkout")
+def test_the_solero_under_test_knows_its_commit():
+    """Run from a clone (its checkout on PYTHONPATH, an editable install, or `pip install .`, whose
+    build writes the record), this solero reports the commit it came from, not "unknown"."""
+    from solero._provenance import build_provenance
+
+    got = build_provenance()
+    assert got["commit"] is not None, (
+        f"{solero.__file__}: no commit known; installed by `pip install .` it should carry {solero.__name__}/_build_info.json"
+    )
+    if got["from"] == "source checkout":
+        assert got["commit"] == git(REPO, "rev-parse", "HEAD")
+
+
+def test_report_records_the_commit(tmp_path, monkeypatch):
+    """metrics.json, report.md and index.html carry the commit and where it was found."""
+    import solero.report as report
+
+    commit = "0123456789abcdef0123456789abcdef01234567"
+    monkeypatch.setattr(report, "build_provenance", lambda: {"commit": commit, "dirty": True, "from": "build record"})
+    monkeypatch.setattr(report, "registry", dict)  # no experiments: the report alone
+    m = report.reproduce(tmp_path / "r", progress=False)
+    p = m["provenance"]
+    assert (p["git_commit"], p["git_dirty"], p["git_commit_from"]) == (commit, True, "build record")
+    for name in ("report.md", "index.html"):
+        assert "commit 0123456789ab with uncommitted changes" in (tmp_path / "r" / name).read_text()
+    monkeypatch.setattr(report, "build_provenance", lambda: {"commit": None, "dirty": None, "from": None})
+    report.reproduce(tmp_path / "u", progress=False)
+    assert "(commit unknown)" in (tmp_path / "u" / "report.md").read_text()
+
+
+def test_bench_records_the_commit_solero_was_built_from():
+    sys.path.insert(0, str(REPO / "benches"))
+    try:
+        import side_by_side
+    finally:
+        sys.path.remove(str(REPO / "benches"))
+    from solero._provenance import build_provenance, describe
+
+    got = side_by_side.machine()["solero"]
+    assert got["commit"] == describe(build_provenance()) and got["commit_from"] == build_provenance()["from"]
+
+
+# ------------------------------------------------------------------------ the build backend's record
+def _backend(monkeypatch, root: Path, built: dict):
+    """build_backend/solero_backend.py with a stand-in for maturin that writes a small wheel and sdist
+    (the real one compiles the Rust core), its ROOT at ``root``."""
+    import importlib.util
+    import tarfile
+    import types
+
+    fake = types.ModuleType("maturin")
+
+    def build_wheel(wheel_directory, config_settings=None, metadata_directory=None):
+        name = "solero-0.1.0-cp311-cp311-linux_x86_64.whl"
+        with zipfile.ZipFile(Path(wheel_directory) / name, "w") as z:
+            z.writestr("solero/__init__.py", "")
+            for rel, data in built.get("wheel_extra", {}).items():
+                z.writestr(rel, data)
+            z.writestr(
+                "solero-0.1.0.dist-info/RECORD",
+                "solero/__init__.py,sha256=47DEQpj8HBSa-_TImW-5JCeuQeRkm5NMpJWZG3hSuFU,0\n",
+            )
+        return name
+
+    def build_sdist(sdist_directory, config_settings=None):
+        name = "solero-0.1.0.tar.gz"
+        with tarfile.open(Path(sdist_directory) / name, "w:gz") as t:
+            info = tarfile.TarInfo("solero-0.1.0/pyproject.toml")
+            info.size = 0
+            t.addfile(info, io.BytesIO(b""))
+        return name
+
+    fake.build_wheel, fake.build_sdist = build_wheel, build_sdist
+    fake.prepare_metadata_for_build_wheel = lambda *a, **k: "solero-0.1.0.dist-info"
+    monkeypatch.setitem(sys.modules, "maturin", fake)
+    spec = importlib.util.spec_from_file_location(
+        "solero_backend_under_test", REPO / "build_backend" / "solero_backend.py"
+    )
+    backend = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(backend)
+    monkeypatch.setattr(backend, "ROOT", root)
+    return backend
+
+
+def _provenance_copy(root: Path) -> None:
+    (root / "python" / "solero").mkdir(parents=True, exist_ok=True)
+    (root / "python" / "solero" / "_provenance.py").write_text(
+        (REPO / "python" / "solero" / "_provenance.py").read_text()
+    )
+
+
+@needs_git
+def test_backend_writes_the_commit_into_wheel_and_sdist(tmp_path, monkeypatch):
+    """`pip install .` from a clone builds a wheel through build_backend/solero_backend.py: the wheel
+    (and an sdist) carry solero/_build_info.json with the clone's commit, listed in the RECORD with
+    its hash; a wheel built from that sdist (no .git) carries the same record."""
+    import base64
+    import hashlib
+    import tarfile
+
+    from solero._provenance import BUILD_INFO
+
+    root = tmp_path / "clone"
+    _provenance_copy(root)
+    commit = make_repo(root, {"pyproject.toml": "", "python/solero/__init__.py": ""})
+    backend = _backend(monkeypatch, root, {})
+    assert backend.prepare_metadata_for_build_wheel("x") == "solero-0.1.0.dist-info", "other hooks are maturin's"
+    out = tmp_path / "dist"
+    out.mkdir()
+    wheel = out / backend.build_wheel(str(out))
+    with zipfile.ZipFile(wheel) as z:
+        record = json.loads(z.read(f"solero/{BUILD_INFO}"))
+        data = z.read(f"solero/{BUILD_INFO}")
+        lines = z.read("solero-0.1.0.dist-info/RECORD").decode().splitlines()
+        assert z.namelist()[-1].endswith("RECORD")
+    assert record["commit"] == commit and record["dirty"] is False
+    digest = base64.urlsafe_b64encode(hashlib.sha256(data).digest()).rstrip(b"=").decode()
+    assert f"solero/{BUILD_INFO},sha256={digest},{len(data)}" in lines
+    sdist = out / backend.build_sdist(str(out))
+    with tarfile.open(sdist) as t:
+        carried = t.extractfile(f"solero-0.1.0/python/solero/{BUILD_INFO}").read()
+    assert json.loads(carried)["commit"] == commit
+
+    unpacked = tmp_path / "unpacked" / "solero-0.1.0"  # the sdist as a frontend unpacks it: no .git
+    _provenance_copy(unpacked)
+    (unpacked / "python" / "solero" / BUILD_INFO).write_bytes(carried)
+    backend = _backend(monkeypatch, unpacked, {})
+    out2 = tmp_path / "dist2"
+    out2.mkdir()
+    with zipfile.ZipFile(out2 / backend.build_wheel(str(out2))) as z:
+        assert json.loads(z.read(f"solero/{BUILD_INFO}"))["commit"] == commit
+    backend = _backend(monkeypatch, unpacked, {"wheel_extra": {f"solero/{BUILD_INFO}": carried}})
+    out3 = tmp_path / "dist3"
+    out3.mkdir()
+    with zipfile.ZipFile(out3 / backend.build_wheel(str(out3))) as z:
+        assert z.namelist().count(f"solero/{BUILD_INFO}") == 1, "maturin included it already: not twice"
+
+
+def test_backend_adds_nothing_where_the_commit_is_unknown(tmp_path, monkeypatch):
+    from solero._provenance import BUILD_INFO
+
+    root = tmp_path / "plain"
+    _provenance_copy(root)
+    backend = _backend(monkeypatch, root, {})
+    with zipfile.ZipFile(tmp_path / backend.build_wheel(str(tmp_path))) as z:
+        assert f"solero/{BUILD_INFO}" not in z.namelist()
+
+
+def test_pyproject_builds_through_the_recording_backend():
+    import tomllib
+
+    pyproject = tomllib.loads((REPO / "pyproject.toml").read_text())
+    system = pyproject["build-system"]
+    assert system["build-backend"] == "solero_backend"
+    (path,) = system["backend-path"]
+    assert (REPO / path / "solero_backend.py").is_file()
+    includes = pyproject["tool"]["maturin"]["include"]
+    assert {"path": f"{path}/*.py", "format": "sdist"} in includes, "an sdist must carry its backend"

@@ -10,7 +10,6 @@ import datetime as _dt
 import html
 import json
 import platform
-import subprocess
 import sys
 import time
 import traceback
@@ -21,6 +20,7 @@ from tqdm import tqdm
 
 from . import __version__
 from ._io import atomic_write
+from ._provenance import build_provenance, describe
 from ._validate import output_dir
 from .errors import InputError
 from .experiments import PAPER_CLAIMS, ClaimResult, Context, ExperimentResult, registry
@@ -28,25 +28,15 @@ from .experiments import PAPER_CLAIMS, ClaimResult, Context, ExperimentResult, r
 __all__ = ["reproduce"]
 
 
-def _git_commit() -> str | None:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=False,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
-
-
 def _provenance(quick: bool, seed: int, only: Sequence[str] | None) -> dict:
+    source = build_provenance()
     return {
         "solero_version": __version__,
-        "git_commit": _git_commit(),
+        # The commit this solero was built from (solero._provenance): its checkout, or the record
+        # its build wrote; None only when neither exists.
+        "git_commit": source["commit"],
+        "git_dirty": source["dirty"],
+        "git_commit_from": source["from"],
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "machine": platform.machine(),
@@ -56,6 +46,11 @@ def _provenance(quick: bool, seed: int, only: Sequence[str] | None) -> dict:
         "only": list(only) if only else None,
         "command": "solero reproduce" + (" --quick" if quick else "") + (f" --seed {seed}" if seed else ""),
     }
+
+
+def _source(p: dict) -> dict:
+    """The provenance's commit fields as :func:`solero._provenance.describe` takes them."""
+    return {"commit": p.get("git_commit"), "dirty": p.get("git_dirty")}
 
 
 def _verdict(holds: bool | None) -> str:
@@ -170,7 +165,7 @@ def _markdown(m: dict) -> str:
         "",
         'Reproduction of P. Lamon and R. Siegwart, "3D Position Tracking in Challenging Terrain" (EPFL).',
         "",
-        f"solero {p['solero_version']} (commit {p['git_commit'] or 'unknown'}), Python {p['python']}, "
+        f"solero {p['solero_version']} (commit {describe(_source(p))}), Python {p['python']}, "
         f"{p['platform']}, {p['date_utc']}. Run: `{p['command']}`.",
         "",
         "## The paper's claims",
@@ -227,7 +222,7 @@ img {{ max-width: 100%; }} small {{ color: #666; }}
 </style></head><body>
 <h1>solero reproduction report</h1>
 <p>Reproduction of P. Lamon and R. Siegwart, &ldquo;3D Position Tracking in Challenging Terrain&rdquo; (EPFL).</p>
-<p>solero {esc(p["solero_version"])} (commit {esc(p["git_commit"] or "unknown")}), Python {esc(p["python"])}, {esc(p["platform"])},
+<p>solero {esc(p["solero_version"])} (commit {esc(describe(_source(p)))}), Python {esc(p["python"])}, {esc(p["platform"])},
 {esc(p["date_utc"])}. Run: <code>{esc(p["command"])}</code>. Every number is in <a href="metrics.json">metrics.json</a>.</p>
 <h2>The paper's claims</h2><p>{esc(_summary_counts(m["claims"]))}.</p>
 <table><tr><th>claim</th><th>paper</th><th>solero measured</th><th>verdict</th></tr>
