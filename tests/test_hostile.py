@@ -757,3 +757,32 @@ def test_pyproject_builds_through_the_recording_backend():
     assert (REPO / path / "solero_backend.py").is_file()
     includes = pyproject["tool"]["maturin"]["include"]
     assert {"path": f"{path}/*.py", "format": "sdist"} in includes, "an sdist must carry its backend"
+
+
+# ------------------------------------------------------------- findings: placeholder URL, model path
+def test_manifests_name_no_placeholder_url():
+    """Finding: the repository URL was a placeholder (``https://example.invalid/solero`` in Cargo.toml's
+    workspace). solero has no public URL yet, so no manifest names one."""
+    import tomllib
+
+    manifests = ["pyproject.toml", "Cargo.toml", "rust/core/Cargo.toml", "rust/python/Cargo.toml"]
+    for name in manifests:
+        text = (REPO / name).read_text()
+        for placeholder in ("example.invalid", "example.com", "example.org"):
+            assert placeholder not in text, f"{name} names {placeholder}"
+    assert "urls" not in tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    assert "repository" not in tomllib.loads((REPO / "Cargo.toml").read_text())["workspace"]["package"]
+
+
+def test_model_header_names_no_absolute_path():
+    """Finding: models/solero.xml's header named an absolute path (/work/shared/...) for MODELLING,
+    a folder no user has. The source keys stay defined, by name."""
+    import re
+
+    from solero.sim.model import MODEL_PATH
+
+    text = MODEL_PATH.read_text()
+    header = text[: text.index("-->")]
+    assert "MODELLING  = MODELLING.md" in header
+    absolute = re.findall(r"(?:^|[\s(=\"'])(/[\w.-]+/[\w./-]*)", text)
+    assert absolute == [], absolute

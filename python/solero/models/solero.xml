@@ -5,7 +5,8 @@
   conaffinity="2" priority="1") and writes the wheel and terrain friction at run time.
 
   Sources named in the comments:
-    MODELLING  = /work/shared/MODELLING.md (facts gathered for this model)
+    MODELLING  = MODELLING.md, the project's modelling notes: facts gathered from public sources
+                 for this model (kept with the design documents, not shipped in the package)
     Shrimp III = the Webots asset of BlueBotics' Shrimp III (cyberbotics/webots,
                  projects/robots/bluebotics/shrimp/protos/Shrimp.proto), z up, x forward, ground
                  at z = 0; MODELLING quotes its numbers
