@@ -49,21 +49,38 @@ from .terrain import Terrain
 __all__ = ["OUTCOMES", "STALL_MOTION_M", "STALL_WINDOW_S", "TIP_LIMIT_RAD", "Rates", "Rover", "SimulationError"]
 
 
-def _exp_so3(v: np.ndarray) -> np.ndarray:
-    th = float(np.linalg.norm(v))
-    k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    if th < 1e-9:
-        return np.eye(3) + k
-    return np.eye(3) + math.sin(th) / th * k + (1 - math.cos(th)) / th**2 * (k @ k)
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of two ``(N, 3)`` arrays (``np.cross`` costs ten times more on six rows)."""
+    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+    bx, by, bz = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=1)
 
 
-def _log_so3(r: np.ndarray) -> np.ndarray:
-    c = min(max((np.trace(r) - 1.0) / 2.0, -1.0), 1.0)
+# The IMU's small rotation algebra on plain floats: 3x3 matrices as row-major 9-tuples (numpy's
+# per-call cost is most of the time of a 3x3 product).
+def _mat_t_mat(a: Sequence[float], b: Sequence[float]) -> tuple[float, ...]:
+    """``a.T @ b``."""
+    return tuple(a[k] * b[j] + a[3 + k] * b[3 + j] + a[6 + k] * b[6 + j] for k in range(3) for j in range(3))
+
+
+def _log_so3(r: Sequence[float]) -> tuple[float, float, float]:
+    """The rotation vector of a rotation matrix (rad)."""
+    c = min(max((r[0] + r[4] + r[8] - 1.0) / 2.0, -1.0), 1.0)
     th = math.acos(c)
-    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    s = 0.5 if th < 1e-9 else th / (2.0 * math.sin(th))
+    return s * (r[7] - r[5]), s * (r[2] - r[6]), s * (r[3] - r[1])
+
+
+def _rotate_back(v: Sequence[float], y: Sequence[float]) -> tuple[float, float, float]:
+    """``exp(v).T @ y``: ``y`` rotated by the rotation vector ``-v`` (Rodrigues)."""
+    th = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if th < 1e-9:
-        return 0.5 * w
-    return th / (2.0 * math.sin(th)) * w
+        a, b = 1.0, 0.0
+    else:
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / (th * th)
+    c = (v[1] * y[2] - v[2] * y[1], v[2] * y[0] - v[0] * y[2], v[0] * y[1] - v[1] * y[0])  # v x y
+    cc = (v[1] * c[2] - v[2] * c[1], v[2] * c[0] - v[0] * c[2], v[0] * c[1] - v[1] * c[0])  # v x (v x y)
+    return y[0] - a * c[0] + b * cc[0], y[1] - a * c[1] + b * cc[1], y[2] - a * c[2] + b * cc[2]
 
 
 class SimulationError(SoleroError, RuntimeError):
@@ -276,6 +293,7 @@ class Rover:
         self.stall_s = None if stall_s is None else float(stall_s)
         self._renderer = StereoRenderer(self.model, CAMERAS, w, h) if self.stereo else None
         self._ids()
+        self._floor = float(terrain.height.z.min()) if terrain.height is not None else 0.0
         self.reset()
 
     # ------------------------------------------------------------------------------------ set-up
@@ -364,12 +382,29 @@ class Rover:
         self._s_steer = [sensor("angle_steer_front"), sensor("angle_steer_rear")]
         self._s_gyro, self._s_accel = sensor("imu_gyro"), sensor("imu_accel")
         self._s_pos, self._s_quat = sensor("truth_pos"), sensor("truth_quat")
-        self._geom_to_wheel = {int(g): i for i, g in enumerate(self._wheel_geoms)}
+        # Flat indices into sensordata of the one-value sensors read every control cycle.
+        self._enc_adr = np.array([sl.start for sl in self._s_enc])
+        self._bogie_adr = np.array([sl.start for sl in self._s_bogie])
+        self._fork_adr = self._s_fork.start
+        self._steer_adr = np.array([sl.start for sl in self._s_steer])
+        #: wheel index of each geom, -1 for geoms that are no wheel
+        self._wheel_of_geom = np.full(m.ngeom, -1)
+        self._wheel_of_geom[self._wheel_geoms] = np.arange(6)
+        # mj_contactForce reads an elliptic cone's force straight from efc_force; with condim 3
+        # everywhere the wheels' forces are three consecutive efc rows (see _contact_forces).
+        self._elliptic = m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+        self._wheel_root = m.body_rootid[self._wheel_bodies]
         self._ground_geoms = [g for g in range(m.ngeom) if m.geom_contype[g] == 1 and m.geom_bodyid[g] == 0]
         self._fromto = np.zeros(6)
         self._vel6 = np.zeros(6)
+        self._f6 = np.zeros(6)
         self._imu_site = ident(mujoco.mjtObj.mjOBJ_SITE, "imu")
         self._centre_sites = np.array([ident(mujoco.mjtObj.mjOBJ_SITE, f"wheel_centre_{w}") for w in WHEEL_NAMES])
+        self._bad = [
+            int(mujoco.mjtWarning.mjWARN_BADQPOS),
+            int(mujoco.mjtWarning.mjWARN_BADQVEL),
+            int(mujoco.mjtWarning.mjWARN_BADQACC),
+        ]
 
     def reset(self) -> None:
         """Put the rover at its start pose, let it settle for 1 s (brakes on), and clear the log."""
@@ -377,7 +412,7 @@ class Rover:
         mujoco.mj_resetData(m, d)
         self._t0 = 0.0
         self._last_gyro = np.zeros(3)
-        self._imu_prev: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._imu_prev: tuple[float, list[float], list[float]] | None = None
         x, y, yaw = self.start
         c, s = math.cos(yaw), math.sin(yaw)
         wp = self.geometry.wheel_positions
@@ -390,10 +425,10 @@ class Rover:
         brake = WheelSpeedPI(rate_hz=self.controller.rate_hz)
         brake.reset(self.geometry)
         n = self._steps["control"]
-        prev = np.array([d.sensordata[sl][0] for sl in self._s_enc])
+        prev = d.sensordata[self._enc_adr]
         for _ in range(round(1.0 / (n * self.dt))):
             mujoco.mj_step(m, d, n)
-            q = np.array([d.sensordata[sl][0] for sl in self._s_enc])
+            q = d.sensordata[self._enc_adr]
             u = ControlInput(
                 0.0,
                 n * self.dt,
@@ -441,26 +476,51 @@ class Rover:
 
     def _check_physics(self) -> None:
         d = self.data
-        if not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)):
+        # MuJoCo checks qpos, qvel and qacc itself (NaN or beyond 1e10) and, finding a bad one,
+        # warns and resets the state to the model's reference pose: its warnings are the test. A
+        # state that went bad in the last step is caught by the sums (NaN and inf propagate).
+        if not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
             raise SimulationError(f"the physics diverged at t = {d.time - self._t0:.3f} s (non-finite state)")
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            raise SimulationError(f"the physics diverged at t = {d.time - self._t0:.3f} s (bad accelerations)")
+        bad = d.warning.number[self._bad]
+        if bad.any():
+            what = ("positions", "velocities", "accelerations")[int(np.flatnonzero(bad)[0])]
+            raise SimulationError(f"the physics diverged at t = {d.time - self._t0:.3f} s (bad {what})")
 
     def wheel_contacts(self):
         """MuJoCo's contacts of the wheels with the ground in the current state, one tuple each:
         ``(wheel index, point (3,), normal (3,) from the ground to the wheel, force on the wheel (3,),
         normal force >= 0)``, world frame, metres and newtons (simulator truth)."""
+        wheel, point, normal, force, fn = self._contact_arrays()
+        for i in range(len(wheel)):
+            yield int(wheel[i]), point[i], normal[i], force[i], float(fn[i])
+
+    def _contact_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The wheels' contacts with the ground as arrays over the K contacts: wheel index (K,),
+        point (K, 3), unit normal from the ground to the wheel (K, 3), force on the wheel (K, 3)
+        and its normal component clipped at 0 (K,); world frame, metres and newtons."""
         m, d = self.model, self.data
-        f6 = np.zeros(6)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            w = self._geom_to_wheel.get(int(c.geom1), self._geom_to_wheel.get(int(c.geom2)))
-            if w is None:
-                continue
-            mujoco.mj_contactForce(m, d, i, f6)
-            sign = 1.0 if int(c.geom2) == self._wheel_geoms[w] else -1.0  # terrain -> wheel
-            frame = c.frame.reshape(3, 3)
-            yield w, c.pos.copy(), sign * frame[0], sign * (frame.T @ f6[:3]), max(float(f6[0]), 0.0)
+        con = d.contact
+        geom = con.geom
+        first = self._wheel_of_geom[geom[:, 0]]
+        wheel = np.where(first >= 0, first, self._wheel_of_geom[geom[:, 1]])
+        k = np.flatnonzero(wheel >= 0)
+        wheel = wheel[k]
+        frame = con.frame[k].reshape(-1, 3, 3)
+        # terrain -> wheel: MuJoCo's normal points from geom1 to geom2
+        sign = np.where(geom[k, 1] == self._wheel_geoms[wheel], 1.0, -1.0)
+        adr = con.efc_address[k]
+        if self._elliptic and np.all(con.dim[k] == 3):
+            # what mj_contactForce returns for an elliptic cone: the efc forces, in the contact
+            # frame (normal, then the two tangents); excluded contacts (no efc rows) carry none
+            f = d.efc_force[np.maximum(adr, 0)[:, None] + np.arange(3)]
+            f[adr < 0] = 0.0
+        else:
+            f = np.zeros((len(k), 3))
+            for j, i in enumerate(k):
+                mujoco.mj_contactForce(m, d, int(i), self._f6)
+                f[j] = self._f6[:3]
+        force = sign[:, None] * np.einsum("kij,ki->kj", frame, f)
+        return wheel, con.pos[k], sign[:, None] * frame[:, 0], force, np.maximum(f[:, 0], 0.0)
 
     def _wheel_contacts(self) -> dict[str, np.ndarray]:
         """Per wheel: normal force (N, the sum over its contacts), whether it touches the ground,
@@ -474,66 +534,63 @@ class Rover:
         contacts (the plain means when it carries no force); when only the distance says it
         touches, the point is the nearest point and the normal is zero (unknown)."""
         m, d = self.model, self.data
-        force = np.zeros(6)
-        point = np.zeros((6, 3))
-        normal = np.zeros((6, 3))
-        count = np.zeros(6)
-        point_plain = np.zeros((6, 3))
-        normal_plain = np.zeros((6, 3))
-        normals: list[list[np.ndarray]] = [[] for _ in range(6)]
-        for w, pos, n, _, fn in self.wheel_contacts():
-            force[w] += fn
-            point[w] += fn * pos
-            normal[w] += fn * n
-            count[w] += 1
-            point_plain[w] += pos
-            normal_plain[w] += n
-            normals[w].append(n)
+        wheel, pos, nrm, _, fn = self._contact_arrays()
+        onehot = wheel[None, :] == np.arange(6)[:, None]  # (6, K)
+        # per wheel, one product: sum of fn, of fn * point, of fn * normal, of points, of normals, count
+        sums = onehot.astype(float) @ np.hstack(
+            [fn[:, None], fn[:, None] * pos, fn[:, None] * nrm, pos, nrm, np.ones((len(fn), 1))]
+        )
+        force = sums[:, 0]
+        point, normal = sums[:, 1:4], sums[:, 4:7]
+        point_plain, normal_plain = sums[:, 7:10], sums[:, 10:13]
+        count = sums[:, 13]
         in_contact = count > 0
         # A wheel the collider reports no contact for may still touch: MuJoCo's heightfield
         # collider can miss a wheel that is into the ground by a tenth of a millimetre. Ask for
         # the distance (only then: it costs a fifth of a control cycle for six wheels).
-        for w in np.flatnonzero(~in_contact):
-            gap = min(
-                mujoco.mj_geomDistance(m, d, int(self._wheel_geoms[w]), g, 2 * TOUCH_M, self._fromto)
-                for g in self._ground_geoms
-            )
-            if gap <= TOUCH_M:
-                in_contact[w] = True
-                point[w] = self._fromto[3:] if gap >= 0 else self._fromto[:3]
-                count[w] = 1
-                point_plain[w] = point[w]
-                # no contact, no normal: left zero (the log says "touching, direction unknown")
+        if not in_contact.all():
+            for w in np.flatnonzero(~in_contact):
+                gap = min(
+                    mujoco.mj_geomDistance(m, d, int(self._wheel_geoms[w]), g, 2 * TOUCH_M, self._fromto)
+                    for g in self._ground_geoms
+                )
+                if gap <= TOUCH_M:
+                    in_contact[w] = True
+                    point[w] = self._fromto[3:] if gap >= 0 else self._fromto[:3]
+                    count[w] = 1
+                    point_plain[w] = point[w]
+                    # no contact, no normal: left zero (the log says "touching, direction unknown")
         loaded = force > 1e-6
-        point[loaded] /= force[loaded, None]
         unloaded = in_contact & ~loaded
-        point[unloaded] = point_plain[unloaded] / count[unloaded, None]
-        normal[unloaded] = normal_plain[unloaded]
-        nn = np.linalg.norm(normal, axis=1)
+        point = np.where(
+            loaded[:, None],
+            point / np.where(loaded, force, 1.0)[:, None],
+            point_plain / np.maximum(count, 1.0)[:, None],
+        )
+        normal = np.where(unloaded[:, None], normal_plain, normal)
+        nn = np.sqrt(np.einsum("ij,ij->i", normal, normal))
         known = in_contact & (nn > 0)
-        normal[known] /= nn[known, None]
+        normal = np.where(known[:, None], normal / np.where(known, nn, 1.0)[:, None], normal)
         # How far apart the wheel's contact normals are (rad): 0 on one surface; large where the
         # wheel touches two at once (the ground and a step's face), where no one contact angle
         # describes the ground under it.
-        spread = np.zeros(6)
-        for w in range(6):
-            if len(normals[w]) > 1:
-                ns = np.array(normals[w])
-                spread[w] = float(np.arccos(np.clip(np.min(ns @ ns.T), -1.0, 1.0)))
-        # Slip: rim speed against the wheel centre's speed along the rolling direction.
-        slip = np.zeros(6)
-        vel = self._vel6
-        for w in np.flatnonzero(in_contact):
-            body = self._wheel_bodies[w]
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, vel, 0)
-            xm = d.xmat[body]
-            ax, ay, az = xm[1], xm[4], xm[7]  # the wheel's y axis (the axle) in the world
-            nx, ny, nz = normal[w]
-            fx, fy, fz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx  # axle x normal: forward
-            norm = math.sqrt(fx * fx + fy * fy + fz * fz) or 1e-12
-            v_t = (vel[3] * fx + vel[4] * fy + vel[5] * fz) / norm
-            rim = (vel[0] * ax + vel[1] * ay + vel[2] * az) * self.geometry.wheel_radius_m
-            slip[w] = (rim - v_t) / max(abs(rim), abs(v_t), 1e-3)
+        cos = np.where(wheel[:, None] == wheel[None, :], nrm @ nrm.T, np.inf).min(axis=1, initial=np.inf)
+        lowest = np.where(onehot, cos[None, :], np.inf).min(axis=1, initial=np.inf)
+        spread = np.where(count > 1, np.arccos(np.clip(lowest, -1.0, 1.0)), 0.0)
+        # Slip: rim speed against the wheel centre's speed along the rolling direction. The wheel
+        # bodies' velocities at their frames (mj_objectVelocity's, world orientation): MuJoCo's
+        # cvel is about the subtree centre of mass of each body's root.
+        body = self._wheel_bodies
+        cvel = d.cvel[body]
+        ang, lin = cvel[:, :3], cvel[:, 3:]
+        r = d.xpos[body] - d.subtree_com[self._wheel_root]
+        lin = lin - _cross(r, ang)
+        axle = d.xmat[body][:, 1::3]  # the wheel's y axis (the axle) in the world
+        fwd = _cross(axle, normal)  # axle x normal: forward
+        norm = np.sqrt(np.einsum("ij,ij->i", fwd, fwd))
+        v_t = np.einsum("ij,ij->i", lin, fwd) / np.where(norm > 0, norm, 1e-12)
+        rim = np.einsum("ij,ij->i", ang, axle) * self.geometry.wheel_radius_m
+        slip = np.where(in_contact, (rim - v_t) / np.maximum(np.maximum(np.abs(rim), np.abs(v_t)), 1e-3), 0.0)
         return {
             "slip": slip,
             "normal_force": force,
@@ -561,24 +618,20 @@ class Rover:
         t = self._now()
         dt_c = self._steps["control"] * self.dt
         sd = d.sensordata
-        enc = quantise(np.array([sd[sl][0] for sl in self._s_enc]), noise.encoder.resolution_rad)
+        enc = quantise(sd[self._enc_adr], noise.encoder.resolution_rad)
         w = np.zeros(6) if self._last_enc is None else (enc - self._last_enc) / dt_c
         self._last_enc = enc
         a = noise.angles
-
-        def angle(values: np.ndarray) -> np.ndarray:
-            return quantise(values + self._rng_angles.normal(0, a.white, values.shape), a.resolution)
-
-        bogie = angle(np.array([sd[sl][0] for sl in self._s_bogie]))
-        fork = float(angle(np.array([sd[self._s_fork][0]]))[0])
-        steer = angle(np.array([sd[sl][0] for sl in self._s_steer]))
-        pos, quat = sd[self._s_pos].copy(), sd[self._s_quat].copy()
-        rpy = _core.euler_zyx_from_quat(quat[None, :])[0]
+        # bogie (2), fork, steering (2): one draw of five is the same numbers as three in turn
+        raw = np.concatenate([sd[self._bogie_adr], sd[self._fork_adr : self._fork_adr + 1], sd[self._steer_adr]])
+        angles = quantise(raw + self._rng_angles.normal(0, a.white, 5), a.resolution)
+        bogie, fork, steer = angles[0:2], float(angles[2]), angles[3:5]
+        pose = np.concatenate([sd[self._s_pos], sd[self._s_quat]])
         gyro = self._last_gyro
         v, k = self._command
         contacts = self._wheel_contacts()
         # True contact angles (body x-z plane, as 3D-Odometry estimates them): for oracle controllers.
-        n_body = self.data.xmat[self._chassis].reshape(3, 3).T @ contacts["contact_normal"].T
+        n_body = d.xmat[self._chassis].reshape(3, 3).T @ contacts["contact_normal"].T
         true_angle = np.where(contacts["in_contact"], np.arctan2(-n_body[0], n_body[2]), 0.0)
         u = ControlInput(
             t, dt_c, v, k, enc, w, bogie, fork, steer, float(self._incl[0]), float(self._incl[1]), gyro, true_angle
@@ -589,7 +642,7 @@ class Rover:
         d.ctrl[self._steer] = steering
         self._record("encoders", t, wheel_angle=enc)
         self._record("joints", t, bogie=bogie, fork=fork, steering=steer)
-        self._record("truth", t, poses=np.concatenate([pos, quat]))
+        self._record("truth", t, poses=pose)
         self._record("commands", t, torque=torque, steering=steering, speed=v, curvature=k)
         self._record("wheels", t, **contacts)
         lb, lf = self._loop_errors()
@@ -599,8 +652,8 @@ class Rover:
             t,
             loop_bogie=lb,
             loop_fork=lf,
-            rpy_true=rpy,
-            bogie_true=q[self._bogie_q].copy(),
+            rpy_true=_core.euler_zyx_from_quat(pose[None, 3:])[0],
+            bogie_true=q[self._bogie_q],
             fork_true=float(q[self._fork_q]),
         )
         return u
@@ -632,8 +685,8 @@ class Rover:
         m, d = self.model, self.data
         t = self._now()
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._imu_site, self._vel6, 0)
-        rot = d.site_xmat[self._imu_site].reshape(3, 3).copy()
-        vel = self._vel6[3:].copy()
+        rot = d.site_xmat[self._imu_site].tolist()
+        vel = self._vel6[3:].tolist()
         prev, self._imu_prev = self._imu_prev, (t, rot, vel)
         if prev is None or t - prev[0] <= 0.0:
             # the first sample only starts the integration (its period would be irregular)
@@ -641,10 +694,14 @@ class Rover:
             return
         t0, rot0, vel0 = prev
         period = t - t0
-        step = _log_so3(rot0.T @ rot)
-        g_true = step / period
-        mid = rot0 @ _exp_so3(0.5 * step)
-        a_true = mid.T @ ((vel - vel0) / period - m.opt.gravity)
+        step = _log_so3(_mat_t_mat(rot0, rot))  # rot0.T @ rot = exp(step)
+        g_true = np.array(step) / period
+        # specific force in the frame of the period's middle: mid.T @ (dv / period - gravity),
+        # mid = rot0 @ exp(step / 2)
+        gx, gy, gz = m.opt.gravity
+        f = ((vel[0] - vel0[0]) / period - gx, (vel[1] - vel0[1]) / period - gy, (vel[2] - vel0[2]) / period - gz)
+        f0 = tuple(rot0[j] * f[0] + rot0[3 + j] * f[1] + rot0[6 + j] * f[2] for j in range(3))  # rot0.T @ f
+        a_true = np.array(_rotate_back((0.5 * step[0], 0.5 * step[1], 0.5 * step[2]), f0))
         stamp = t - 0.5 * period  # a mean over the period belongs to its middle
         g, a = self._imu.apply(g_true, a_true)
         self._last_gyro = g
@@ -701,12 +758,14 @@ class Rover:
         """The halts, checked after every control cycle."""
         d, t = self.data, self._now()
         centres = d.site_xpos[self._centre_sites]
-        for w, (x, y, _) in zip(WHEEL_NAMES, centres, strict=True):
-            if not self.terrain.contains(float(x), float(y)):
-                return "left_terrain", f"the {w} wheel left the terrain at ({x:.2f}, {y:.2f}) m, t = {t:.2f} s"
+        cx, cy, hx, hy = self.terrain.extent
+        off = (np.abs(centres[:, 0] - cx) > hx) | (np.abs(centres[:, 1] - cy) > hy)
+        if off.any():
+            w = int(np.flatnonzero(off)[0])
+            x, y = centres[w, :2]
+            return "left_terrain", f"the {WHEEL_NAMES[w]} wheel left the terrain at ({x:.2f}, {y:.2f}) m, t = {t:.2f} s"
         o = d.xpos[self._chassis]
-        floor = float(self.terrain.height.z.min()) if self.terrain.height is not None else 0.0
-        if o[2] < floor - FALL_DEPTH_M:
+        if o[2] < self._floor - FALL_DEPTH_M:
             return "left_terrain", f"the rover fell below its terrain (z = {o[2]:.2f} m) at t = {t:.2f} s"
         roll, pitch = _core.euler_zyx_from_quat(d.xquat[self._chassis][None, :])[0][:2]
         if max(abs(roll), abs(pitch)) > TIP_LIMIT_RAD:

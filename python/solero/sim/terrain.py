@@ -514,12 +514,18 @@ class Terrain:
             z = np.where(inside, np.maximum(z, b.centre[2] + b.half_size[2]), z)
         return z
 
-    def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
-        """Whether (x, y) lies on the terrain, at least ``margin`` metres from its edge."""
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(centre x, centre y, half size x, half size y)`` of the ground's rectangle, metres."""
         if self.height is not None:
             h = self.height
-            return abs(x - h.centre[0]) <= h.size_x / 2 - margin and abs(y - h.centre[1]) <= h.size_y / 2 - margin
-        return abs(x) <= self.size - margin and abs(y) <= self.size - margin
+            return h.centre[0], h.centre[1], h.size_x / 2, h.size_y / 2
+        return 0.0, 0.0, self.size, self.size
+
+    def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
+        """Whether (x, y) lies on the terrain, at least ``margin`` metres from its edge."""
+        cx, cy, hx, hy = self.extent
+        return abs(x - cx) <= hx - margin and abs(y - cy) <= hy - margin
 
 
 def _positive(value: object, name: str) -> float:
