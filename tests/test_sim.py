@@ -146,6 +146,40 @@ def test_sensors_at_their_rates_with_their_noise():
     assert 1e-4 < np.std(err) < 0.05
 
 
+def test_the_physics_step_is_the_models_unless_a_sample_rate_needs_a_shorter_one():
+    # 5 ms (models/solero.xml) divides the default rates' periods: 20 ms control, 10 ms IMU, 0.5 s stereo
+    assert Rover(Terrain.flat(), seed=0).dt == pytest.approx(0.005, abs=1e-15)
+    # a 250 Hz or a 125 Hz IMU: the longest step under 5 ms with a whole number of steps per sample
+    assert Rover(Terrain.flat(), seed=0, rates=Rates(imu_hz=250.0)).dt == pytest.approx(0.004, abs=1e-15)
+    assert Rover(Terrain.flat(), seed=0, rates=Rates(imu_hz=125.0)).dt == pytest.approx(0.004, abs=1e-15)
+    assert Rover(Terrain.flat(), seed=0, rates=Rates(imu_hz=300.0)).dt == pytest.approx(1 / 300, abs=1e-15)
+    # a step the caller gives is the step: rates it does not divide are refused
+    assert Rover(Terrain.flat(), seed=0, timestep=0.002).dt == pytest.approx(0.002, abs=1e-15)
+    with pytest.raises(InputError, match=r"250.0 Hz is not the physics rate 200 Hz divided by a whole number$"):
+        Rover(Terrain.flat(), seed=0, rates=Rates(imu_hz=250.0), timestep=0.005)
+
+
+def test_wheel_contact_forces_are_mujocos():
+    """The simulator reads the wheels' contact forces from efc_force in one go (elliptic cones, condim
+    3); mj_contactForce, contact by contact, gives the same on rough ground."""
+    rover = Rover(Terrain.rocks(seed=3, size=6.0), seed=0)
+    rover.run(2.0)
+    m, d = rover.model, rover.data
+    wheels = set(rover._wheel_geoms.tolist())
+    expected = []
+    f6 = np.zeros(6)
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if c.geom1 in wheels or c.geom2 in wheels:
+            mujoco.mj_contactForce(m, d, i, f6)
+            sign = 1.0 if c.geom2 in wheels else -1.0
+            expected.append(sign * c.frame.reshape(3, 3).T @ f6[:3])
+    got = [force for _, _, _, force, _ in rover.wheel_contacts()]
+    print(f"{len(got)} wheel contacts, total normal force {sum(f for *_, f in rover.wheel_contacts()):.1f} N")
+    assert len(got) == len(expected) >= 6
+    assert np.allclose(got, expected, rtol=0, atol=1e-12)
+
+
 def test_heightfield_matches_the_terrain_description():
     """The compiled heightfield (rows along y) is the array the user gave: ray casts agree."""
     z = np.zeros((41, 81))

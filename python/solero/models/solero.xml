@@ -39,10 +39,15 @@
   <compiler angle="radian" autolimits="true"/>
 
   <!-- Newton, elliptic cone, impratio 10, implicitfast: MODELLING (MuJoCo advice) and the brief.
-       timestep 0.002 s: the larger of the two tried (0.002, 0.001); wheels stay stable and the
-       checks hold at 0.002 (model report). No noslip_iterations: slip is what is measured.
-       iterations / ls_iterations: assumed (headroom for the Newton solver). -->
-  <option timestep="0.002" integrator="implicitfast" solver="Newton" cone="elliptic"
+       timestep 0.005 s (issue #18, measured in NOTES-simspeed.md): a step costs the same at any
+       length (on rocks ~100 us, 60 % of it the wheels' heightfield collisions), so the step sets
+       the simulator's speed. 0.005 is the longest the sensor rates allow (the 100 Hz IMU needs a
+       whole number of steps per sample; 0.004 is not) and the checks hold at it: slip floor, six-
+       wheel contact, climbing ladders and the loop errors (softer: the equalities' solref is
+       twice the step, below). Before: 0.002 (the larger of 0.002 and 0.001). No
+       noslip_iterations: slip is what is measured. iterations / ls_iterations: assumed (headroom
+       for the Newton solver, which takes 2-3). -->
+  <option timestep="0.005" integrator="implicitfast" solver="Newton" cone="elliptic"
           impratio="10" iterations="100" ls_iterations="50"/>
 
   <visual>
@@ -377,20 +382,21 @@
 
   <equality>
     <!-- Bogie parallelograms: carrier hinge angle = -beam angle (MODELLING), i.e.
-         q_carrier = 0 + (-1) q_beam. solref time constant 0.004 s = 2 x timestep (MODELLING:
-         small but at least twice the timestep); solimp stiff (assumed). -->
+         q_carrier = 0 + (-1) q_beam. solref time constant 0.01 s = 2 x timestep (MODELLING:
+         small but at least twice the timestep; MuJoCo's refsafe would raise a smaller one to
+         that); solimp stiff (assumed). -->
     <joint name="parallel_front_left" joint1="carrier_front_left" joint2="bogie_left"
-           polycoef="0 -1 0 0 0" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+           polycoef="0 -1 0 0 0" solref="0.01 1" solimp="0.95 0.99 0.001"/>
     <joint name="parallel_rear_left" joint1="carrier_rear_left" joint2="bogie_left"
-           polycoef="0 -1 0 0 0" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+           polycoef="0 -1 0 0 0" solref="0.01 1" solimp="0.95 0.99 0.001"/>
     <joint name="parallel_front_right" joint1="carrier_front_right" joint2="bogie_right"
-           polycoef="0 -1 0 0 0" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+           polycoef="0 -1 0 0 0" solref="0.01 1" solimp="0.95 0.99 0.001"/>
     <joint name="parallel_rear_right" joint1="carrier_rear_right" joint2="bogie_right"
-           polycoef="0 -1 0 0 0" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+           polycoef="0 -1 0 0 0" solref="0.01 1" solimp="0.95 0.99 0.001"/>
     <!-- Fork four-bar: lower link end = coupler lower pin (one connect, MODELLING); same solref
          and solimp as above (assumed) -->
     <connect name="fork_loop" site1="fork_lower_pin" site2="fork_pin_lower"
-             solref="0.004 1" solimp="0.95 0.99 0.001"/>
+             solref="0.01 1" solimp="0.95 0.99 0.001"/>
   </equality>
 
   <actuator>
@@ -414,9 +420,10 @@
   </actuator>
 
   <sensor>
-    <!-- IMU (paper Fig. 1 k); ideal here, the simulator adds noise -->
+    <!-- IMU (paper Fig. 1 k); ideal here, the simulator adds noise. No accelerometer sensor:
+         the simulator integrates the IMU site's velocity itself (solero.sim.rover), and MuJoCo
+         would run mj_rnePostConstraint every step to fill one (4 % of a step). -->
     <gyro name="imu_gyro" site="imu"/>
-    <accelerometer name="imu_accel" site="imu"/>
     <!-- ground truth of the rover centre O -->
     <framepos name="truth_pos" objtype="site" objname="O"/>
     <framequat name="truth_quat" objtype="site" objname="O"/>

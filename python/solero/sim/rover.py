@@ -17,6 +17,7 @@ import numbers
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 
 import mujoco
 import numpy as np
@@ -227,7 +228,8 @@ class Rover:
         noise: the sensor error models (default :class:`~solero.sim.SensorNoise` ()).
         start: ``(x, y, yaw)`` of the rover centre O on the terrain, metres and radians.
         rates: sample rates (:class:`Rates`).
-        timestep: physics step, s (default: the model's).
+        timestep: physics step, s. Default: the model's (5 ms), or, when a sample rate needs it,
+            the longest step under it that divides every sample period (a 250 Hz IMU: 4 ms).
         image_size: ``(width, height)`` of the stereo images, pixels.
         camera_tilt: tilt of the stereo head from its nominal 25° down, radians (positive: further down).
         stall_s: the run halts as ``"stalled"`` once nothing has moved :data:`STALL_MOTION_M` for this
@@ -273,6 +275,9 @@ class Rover:
         self.data = mujoco.MjData(self.model)
         self.geometry = geometry_from_model(self.model)
         self.controller = self._make_controller(controller)
+        self._step_given = timestep is not None
+        if timestep is None:
+            self.model.opt.timestep = self._step_for_rates(float(self.model.opt.timestep))
         self.dt = float(self.model.opt.timestep)
         self._steps = self._check_rates()
         self.stereo = bool(stereo)
@@ -321,22 +326,44 @@ class Rover:
             )
         return c
 
-    def _check_rates(self) -> dict[str, int]:
-        physics_hz = 1.0 / self.dt
-        out = {}
-        rates = {
+    def _sample_rates(self) -> dict[str, object]:
+        return {
             "control": self.controller.rate_hz,
             "imu": self.rates.imu_hz,
             "inclinometer": self.rates.inclinometer_hz,
             "stereo": self.rates.stereo_hz,
         }
-        for name, hz in rates.items():
-            if not (isinstance(hz, (int, float)) and math.isfinite(hz) and 0 < hz <= physics_hz):
-                raise InputError(f"rates.{name}: expected a rate in (0, {physics_hz:g}] Hz, got {hz!r}")
+
+    def _step_for_rates(self, step: float) -> float:
+        """``step`` if every sample period is a whole number of it, else the longest step under it
+        that divides them all (the periods' greatest common divisor over a whole number), or
+        ``step`` again when there is none of at least 0.1 ms (:meth:`_check_rates` then says why)."""
+        periods = []
+        for hz in self._sample_rates().values():
+            if not (isinstance(hz, (int, float)) and math.isfinite(hz) and hz > 0):
+                return step  # refused by _check_rates
+            periods.append(1 / Fraction(hz).limit_denominator(10**6))
+        common = periods[0]
+        for p in periods[1:]:  # gcd(a/b, c/d) = gcd(a d, c b) / (b d)
+            common = Fraction(
+                math.gcd(common.numerator * p.denominator, p.numerator * common.denominator),
+                common.denominator * p.denominator,
+            )
+        n = math.ceil(common / Fraction(step).limit_denominator(10**6))
+        best = common / n
+        return float(best) if best >= Fraction(1, 10**4) else step
+
+    def _check_rates(self) -> dict[str, int]:
+        physics_hz = 1.0 / self.dt
+        out = {}
+        for name, hz in self._sample_rates().items():
+            if not (isinstance(hz, (int, float)) and not isinstance(hz, bool) and math.isfinite(hz) and hz > 0):
+                raise InputError(f"rates.{name}: expected a rate > 0 Hz, got {hz!r}")
             n = physics_hz / hz
-            if abs(n - round(n)) > 1e-6:
+            if n < 1 - 1e-9 or abs(n - round(n)) > 1e-6:
                 raise InputError(
                     f"rates.{name}: {hz} Hz is not the physics rate {physics_hz:g} Hz divided by a whole number"
+                    + ("" if self._step_given else " (and no step of 0.1 ms or more divides every sample period)")
                 )
             out[name] = round(n)
         if out["imu"] > out["control"] and out["imu"] % out["control"]:
@@ -380,7 +407,7 @@ class Rover:
         self._s_bogie = [sensor("angle_bogie_left"), sensor("angle_bogie_right")]
         self._s_fork = sensor("angle_fork")
         self._s_steer = [sensor("angle_steer_front"), sensor("angle_steer_rear")]
-        self._s_gyro, self._s_accel = sensor("imu_gyro"), sensor("imu_accel")
+        self._s_gyro = sensor("imu_gyro")
         self._s_pos, self._s_quat = sensor("truth_pos"), sensor("truth_quat")
         # Flat indices into sensordata of the one-value sensors read every control cycle.
         self._enc_adr = np.array([sl.start for sl in self._s_enc])
