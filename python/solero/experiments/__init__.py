@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError, SoleroError
+from .parallel import default_workers
 
 __all__ = [
     "EXPERIMENT_MODULES",
@@ -105,11 +106,13 @@ class ClaimResult:
 
 @dataclass
 class Context:
-    """What an experiment gets: where to write, how long to run, which seed."""
+    """What an experiment gets: where to write, how long to run, which seed, and how many worker
+    processes its independent runs may use (:func:`solero.experiments.parallel.default_workers`)."""
 
     out_dir: Path
     quick: bool
     seed: int = 0
+    workers: int = field(default_factory=default_workers)
 
     def figure_path(self, name: str) -> Path:
         """Where to save a figure called ``name`` (PNG)."""

@@ -28,6 +28,7 @@ from .. import evaluate, fusion, odometry, vision
 from ..sim import Rover, Terrain
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
 from .odometry import FULL_3D_WAYPOINTS, RUN_OUT_M
+from .parallel import log_from_parts, log_parts, parallel_map
 
 FUSED = ("imu", "inclinometer", "odometry")
 PAPER_FINAL_PCT = 0.4
@@ -69,10 +70,29 @@ def _hills_log(seed: int):
     return require_sound(log, f"full 3D, seed {seed}")
 
 
+def _edge_log_parts(height: float, seed: int) -> tuple[dict, dict]:
+    return log_parts(_edge_log(height, seed))
+
+
+def _hills_log_parts(seed: int) -> tuple[dict, dict]:
+    return log_parts(_hills_log(seed))
+
+
+def _logs(runs: list[tuple], workers: int) -> list:
+    """The logs of ``runs``, ``(_edge_log_parts, height, seed)`` or ``(_hills_log_parts, seed)``
+    each, on ``workers`` processes."""
+    return [log_from_parts(p) for p in parallel_map(_run, runs, workers)]
+
+
+def _run(fn, *args):
+    return fn(*args)
+
+
 def run_imu_odometry(ctx: Context) -> ExperimentResult:
     heights = [0.116] if ctx.quick else [0.05, 0.116, 0.13]
-    cases = {f"block {h * 100:.1f} cm": _edge_log(h, ctx.seed) for h in heights}
-    cases["full 3D (hills)"] = _hills_log(ctx.seed)
+    logs = _logs([(_edge_log_parts, h, ctx.seed) for h in heights] + [(_hills_log_parts, ctx.seed)], ctx.workers)
+    cases = {f"block {h * 100:.1f} cm": log for h, log in zip(heights, logs, strict=False)}
+    cases["full 3D (hills)"] = logs[-1]
     rows, plots = {}, {}
     for name, log in cases.items():
         odo = odometry.run(log, "3d")
@@ -288,7 +308,7 @@ def run_consistency(ctx: Context) -> ExperimentResult:
     params = fusion.FilterParams(rate_sigma=0.2, acceleration_sigma=0.2, gyro_bias_sigma=0.005, accel_bias_sigma=0.05)
     mc = fusion.model_monte_carlo(params, runs=runs, duration=20.0 if ctx.quick else 30.0, seed=ctx.seed)
     # on the simulator: position NEES (3 dof) and odometry NIS (4 dof) of single runs
-    logs = [_edge_log(0.116, ctx.seed + k) for k in range(1 if ctx.quick else 3)]
+    logs = _logs([(_edge_log_parts, 0.116, ctx.seed + k) for k in range(1 if ctx.quick else 3)], ctx.workers)
     sim_nees, sim_nis = [], []
     for log in logs:
         res = fusion.run(log, FUSED)

@@ -22,6 +22,7 @@ from .. import evaluate as ev
 from .. import odometry
 from ..sim import Rover, Terrain
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
+from .parallel import parallel_map
 
 PAPER_FULL_3D = {"x": 1.4, "y": 2.0, "z": 2.8, "yaw": 4.0}
 
@@ -37,31 +38,39 @@ SHARP_EDGE_RUNS = 3  # sensor-noise seeds per height: one inclinometer bias alon
 RUN_OUT_M = 0.7
 
 
+def sharp_edge_run(height: float, seed: int) -> tuple[dict, object, dict]:
+    """One run of the sharp-edges experiment: both odometries over a ``height`` m block (sensor-noise
+    seed ``seed``). Returns the run's numbers, the truth and the two trajectories."""
+    log = require_sound(
+        Rover(Terrain.steps([height], [0.6], lengths=0.5), seed=seed).drive(
+            [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
+        ),
+        f"sharp edges, {height * 100:.1f} cm block, seed {seed}",
+    )
+    run = {"seed": seed, "completed": log.meta["completed"]}
+    trajs = {}
+    for method in ("3d", "standard"):
+        tr = odometry.run(log, method)
+        trajs[method] = tr
+        g = ev.goal_error(tr, log.truth)
+        rms = _profile_rms(tr, log.truth)
+        run[method] = {"goal_x_pct": g["x"], "goal_z_pct": g["z"], "rms_x_m": rms["x"], "rms_z_m": rms["z"]}
+    return run, log.truth, trajs
+
+
 def run_sharp_edges(ctx: Context) -> ExperimentResult:
     # Heights the rover crosses with its default controller (6-10 cm blocks stop its rear wheel: #5).
     heights = [0.03, 0.116] if ctx.quick else [0.02, 0.035, 0.05, 0.116, 0.13]
     seeds = [ctx.seed] if ctx.quick else [ctx.seed + k for k in range(SHARP_EDGE_RUNS)]
+    results = iter(parallel_map(sharp_edge_run, [(h, seed) for h in heights for seed in seeds], ctx.workers))
     rows, profiles = [], []
     for h in heights:
         runs = []
         for seed in seeds:
-            log = require_sound(
-                Rover(Terrain.steps([h], [0.6], lengths=0.5), seed=seed).drive(
-                    [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
-                ),
-                f"sharp edges, {h * 100:.1f} cm block, seed {seed}",
-            )
-            run = {"seed": seed, "completed": log.meta["completed"]}
-            trajs = {}
-            for method in ("3d", "standard"):
-                tr = odometry.run(log, method)
-                trajs[method] = tr
-                g = ev.goal_error(tr, log.truth)
-                rms = _profile_rms(tr, log.truth)
-                run[method] = {"goal_x_pct": g["x"], "goal_z_pct": g["z"], "rms_x_m": rms["x"], "rms_z_m": rms["z"]}
+            run, truth, trajs = next(results)
             runs.append(run)
             if seed == seeds[0]:
-                profiles.append((h, log.truth, trajs))
+                profiles.append((h, truth, trajs))
         done = [r for r in runs if r["completed"]]
         row = {"height_m": h, "completed": len(done) == len(runs), "runs": runs}
         for method in ("3d", "standard"):
@@ -118,6 +127,8 @@ FULL_3D_OTHER_TERRAINS = 5  # hills drawn with the next seeds: how far the one r
 
 
 def _full_3d_run(terrain_seed: int, seed: int) -> tuple[object, dict[str, dict[str, float]], dict[str, object]]:
+    """The full-3D path over ``Terrain.hills(terrain_seed)``: (whether the run completed and its
+    truth, the goal errors of both odometries, their trajectories)."""
     terrain = Terrain.hills(seed=terrain_seed, amplitude=0.05, wavelength=0.8, size=6.0)
     log = require_sound(
         Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M),
@@ -128,7 +139,7 @@ def _full_3d_run(terrain_seed: int, seed: int) -> tuple[object, dict[str, dict[s
     for method, tr in trajs.items():
         g = ev.goal_error(tr, log.truth)
         res[method] = {k: g[k] for k in ("x", "y", "z", "yaw", "yaw_pct", "path_length", "heading_change")}
-    return log, res, trajs
+    return (bool(log.meta["completed"]), log.truth), res, trajs
 
 
 def _within_twice_paper(r: dict) -> bool:
@@ -144,15 +155,13 @@ def _within_twice_paper(r: dict) -> bool:
 
 def run_full_3d(ctx: Context) -> ExperimentResult:
     waypoints = FULL_3D_WAYPOINTS
-    log, res, trajs = _full_3d_run(ctx.seed + 4, ctx.seed)
-    # The same path over other hills: the paper reports one run; these say how typical it is.
-    others = []
-    for k in range(0 if ctx.quick else FULL_3D_OTHER_TERRAINS):
-        other_log, other, _ = _full_3d_run(ctx.seed + 5 + k, ctx.seed)
-        if other_log.meta["completed"]:
-            others.append(other["3d"])
+    # The same path over other hills (terrain seeds after the claim's): the paper reports one run;
+    # these say how typical it is.
+    terrain_seeds = [ctx.seed + 4] + [ctx.seed + 5 + k for k in range(0 if ctx.quick else FULL_3D_OTHER_TERRAINS)]
+    results = parallel_map(_full_3d_run, [(s, ctx.seed) for s in terrain_seeds], ctx.workers)
+    ((completed, truth), res, trajs), rest = results[0], results[1:]
+    others = [other["3d"] for (done, _), other, _ in rest if done]
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    truth = log.truth
     for method, colour in (("3d", "tab:green"), ("standard", "tab:red")):
         tr = trajs[method]
         axes[0].plot(tr.positions[:, 0], tr.positions[:, 1], colour, label=method)
@@ -194,7 +203,7 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
     )
     metrics = {
         "methods": res,
-        "completed": log.meta["completed"],
+        "completed": completed,
         "other_terrains": {"runs": others, "summary": summary},
     }
     return ExperimentResult(metrics, [claim], [figure])
@@ -298,7 +307,7 @@ def random_ground_run(seed: int) -> dict:
 def run_random_ground(ctx: Context) -> ExperimentResult:
     """3D-Odometry on ground no experiment was tuned on (issue #16): the random-heightfield family."""
     seeds = [ctx.seed + k for k in range(2 if ctx.quick else RANDOM_GROUND_SEEDS)]
-    rows = [random_ground_run(s) for s in seeds]
+    rows = parallel_map(random_ground_run, [(s,) for s in seeds], ctx.workers)
     done = [r for r in rows if r["outcome"] == "reached"]
     z_better = [r["3d"]["z_rms_m"] < r["standard"]["z_rms_m"] for r in done]
     within = [all(r["3d"][a] <= 2 * PAPER_FULL_3D[a] for a in ("x", "y", "z")) for r in done]

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..sim import Rover, Terrain, contact_report
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound, sound_run
+from .parallel import parallel_map
 
 WHEEL_DIAMETER = 0.116
 
@@ -29,27 +30,37 @@ def _contact_fraction(log) -> float:
 CONTACT_GOAL = 0.99  # issue #16: six wheels down in 99 % of the cycles where the dips are within the travel
 
 
+MODES = ("passive", "locked")  # the chassis as built, and with its bogies and fork locked rigid
+
+
+def contact_run(seed: int, mode: str, distance: float) -> dict:
+    """One run of the contact experiment: ``distance`` m over ``Terrain.rocks(seed)`` with the chassis
+    ``mode`` (:data:`MODES`); its row entries."""
+    rover = Rover(Terrain.rocks(seed=seed, size=7.0), seed=seed)
+    if mode == "locked":
+        for j in ("bogie_left", "bogie_right", "fork_upper"):
+            jid = mujoco.mj_name2id(rover.model, mujoco.mjtObj.mjOBJ_JOINT, j)
+            rover.model.jnt_range[jid] = [-1e-4, 1e-4]
+        rover.reset()
+    log = rover.drive([(distance, 0.0)], speed=0.1)
+    row = {mode: _contact_fraction(log), f"{mode}_outcome": log.meta["outcome"]}
+    if mode == "passive":
+        report = contact_report(log)
+        row["within_travel"] = report.within_travel
+        row["beyond_travel"] = [str(b) for b in report.beyond_travel]
+        row["sound"] = sound_run(log)
+    return row
+
+
 def run_contact(ctx: Context) -> ExperimentResult:
     seeds = [ctx.seed + k for k in range(1 if ctx.quick else 3)]
     distance = 1.0 if ctx.quick else 2.5
+    parts = iter(parallel_map(contact_run, [(s, mode, distance) for s in seeds for mode in MODES], ctx.workers))
     rows = []
     for s in seeds:
         row: dict = {"terrain_seed": s}
-        for mode in ("passive", "locked"):
-            rover = Rover(Terrain.rocks(seed=s, size=7.0), seed=s)
-            if mode == "locked":
-                for j in ("bogie_left", "bogie_right", "fork_upper"):
-                    jid = mujoco.mj_name2id(rover.model, mujoco.mjtObj.mjOBJ_JOINT, j)
-                    rover.model.jnt_range[jid] = [-1e-4, 1e-4]
-                rover.reset()
-            log = rover.drive([(distance, 0.0)], speed=0.1)
-            row[mode] = _contact_fraction(log)
-            row[f"{mode}_outcome"] = log.meta["outcome"]
-            if mode == "passive":
-                report = contact_report(log)
-                row["within_travel"] = report.within_travel
-                row["beyond_travel"] = [str(b) for b in report.beyond_travel]
-                row["sound"] = sound_run(log)
+        for _ in MODES:
+            row.update(next(parts))
         rows.append(row)
     passive = float(np.mean([r["passive"] for r in rows]))
     locked = float(np.mean([r["locked"] for r in rows]))
@@ -111,8 +122,8 @@ def monotone_climbing(climbed: list[bool]) -> bool:
 def run_climbing(ctx: Context) -> ExperimentResult:
     factors = [1.0, 1.5, 2.0] if ctx.quick else [0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0]
     rows, profiles = [], {}
-    for f in factors:
-        ok, pos, how = _climb(f * WHEEL_DIAMETER, ctx.seed)
+    climbs = parallel_map(_climb, [(f * WHEEL_DIAMETER, ctx.seed) for f in factors], ctx.workers)
+    for f, (ok, pos, how) in zip(factors, climbs, strict=True):
         rows.append({"diameters": f, "height_m": f * WHEEL_DIAMETER, "climbed": ok, "outcome": how})
         profiles[f] = pos
     climbed = [r["climbed"] for r in rows]

@@ -38,6 +38,7 @@ from . import (
     require_sound,
     sound_run,
 )
+from .parallel import parallel_map
 
 FRICTIONS = (1.0, 0.8, 0.6, 0.4, 0.3)
 VALID_DISTANCE_M = 0.1  # the paper's validity rule: final positions within 0.1 m
@@ -453,7 +454,8 @@ def run_slip(ctx: Context) -> ExperimentResult:
     frictions = (0.8, 0.3) if ctx.quick else FRICTIONS
     distance = 1.2 if ctx.quick else 3.5
     controllers = ("predictive", "reactive") if ctx.quick else ("predictive", "reactive", "predictive_paper")
-    cells = [drive_cell(t, f, c, ctx.seed, distance) for t in terrains for f in frictions for c in controllers]
+    runs = [(t, f, c, ctx.seed, distance) for t in terrains for f in frictions for c in controllers]
+    cells = parallel_map(drive_cell, runs, ctx.workers)
     claims, pairs = slip_claims([c for c in cells if c["controller"] in ("predictive", "reactive")])
     figures = [_slip_figure(ctx, cells, terrains[0], frictions[-1]), _advantage_figure(ctx, pairs)]
     table = [{k: v for k, v in c.items() if k != "series"} for c in cells]
@@ -462,6 +464,7 @@ def run_slip(ctx: Context) -> ExperimentResult:
 
 CLIMB_HEIGHTS_CM = (6, 8, 10, 12, 14, 16, 18, 20)
 CLIMB_FRICTIONS = (0.8, 0.6)
+CLIMB_CONTROLLERS = ("predictive", "reactive")
 
 
 def run_climbing(ctx: Context) -> ExperimentResult:
@@ -472,12 +475,16 @@ def run_climbing(ctx: Context) -> ExperimentResult:
 
     heights = (8, 12) if ctx.quick else CLIMB_HEIGHTS_CM
     frictions = (0.8,) if ctx.quick else CLIMB_FRICTIONS
+    runs = [
+        (f"step{h}", friction, c, ctx.seed, 2.0) for friction in frictions for h in heights for c in CLIMB_CONTROLLERS
+    ]
+    cells = iter(parallel_map(drive_cell, runs, ctx.workers))
     rows = []
     for friction in frictions:
         for h in heights:
             row = {"height_cm": h, "friction": friction}
-            for c in ("predictive", "reactive"):
-                cell = drive_cell(f"step{h}", friction, c, ctx.seed, 2.0)
+            for c in CLIMB_CONTROLLERS:
+                cell = next(cells)
                 if not cell["sound"] and cell["outcome"] != "tipped_over":
                     raise UnsoundRunError(f"traction_climbing: {c} at {h} cm, mu {friction}: ended {cell['outcome']!r}")
                 row[c] = {
@@ -491,7 +498,7 @@ def run_climbing(ctx: Context) -> ExperimentResult:
     for friction in frictions:
         ladder = [r for r in rows if r["friction"] == friction]
         summary[friction] = {}
-        for c in ("predictive", "reactive"):
+        for c in CLIMB_CONTROLLERS:
             climbed = [r[c]["climbed"] for r in ladder]
             best = 0
             for r, ok in zip(ladder, climbed, strict=True):

@@ -23,6 +23,7 @@ from .. import odometry, vision
 from ..reference import opencv_vme
 from ..sim import Rover, Terrain
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
+from .parallel import log_from_parts, log_parts, parallel_map
 
 
 def _drift(traj, truth) -> float:
@@ -32,12 +33,16 @@ def _drift(traj, truth) -> float:
     return 100 * math.hypot(g["x_m"], g["y_m"], g["z_m"]) / g["path_length"]
 
 
-def _case(terrain, waypoints, seed: int) -> dict:
+def _stereo_run(terrain, waypoints, seed: int) -> tuple[dict, dict]:
+    """A run with the stereo head, as :func:`~solero.experiments.parallel.log_parts` (for a worker)."""
     rover = Rover(terrain, stereo=True, seed=seed)
     try:
-        log = require_sound(rover.drive(waypoints, speed=0.1, timeout=90), f"VME run along {waypoints}")
+        return log_parts(require_sound(rover.drive(waypoints, speed=0.1, timeout=90), f"VME run along {waypoints}"))
     finally:
         rover.close()
+
+
+def _case(log) -> dict:
     res = vision.run(log)
     ref, _ = opencv_vme.run(log)
     truth = log.truth.interpolate(log.stereo.t)
@@ -60,15 +65,13 @@ def _case(terrain, waypoints, seed: int) -> dict:
 
 
 def run_vme(ctx: Context) -> ExperimentResult:
-    cases = {
-        "rocks": _case(
-            Terrain.rocks(seed=ctx.seed + 3, size=8.0),
-            [(1.0, 0.0)] if ctx.quick else [(1.5, 0.0), (3.0, 0.3)],
-            ctx.seed,
-        )
+    runs = {
+        "rocks": (Terrain.rocks(seed=ctx.seed + 3, size=8.0), [(1.0, 0.0)] if ctx.quick else [(1.5, 0.0), (3.0, 0.3)])
     }
     if not ctx.quick:
-        cases["block 11.6 cm"] = _case(Terrain.steps([0.116], [0.6], lengths=0.5), [(1.8, 0.0)], ctx.seed)
+        runs["block 11.6 cm"] = (Terrain.steps([0.116], [0.6], lengths=0.5), [(1.8, 0.0)])
+    logs = parallel_map(_stereo_run, [(t, w, ctx.seed) for t, w in runs.values()], ctx.workers)
+    cases = {name: _case(log_from_parts(parts)) for name, parts in zip(runs, logs, strict=True)}
     fig, axes = plt.subplots(len(cases), 2, figsize=(10, 3.2 * len(cases)), squeeze=False)
     for row, (name, c) in zip(axes, cases.items(), strict=True):
         t = c["log"].stereo.t
