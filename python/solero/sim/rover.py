@@ -130,6 +130,25 @@ class Rates:
 _TEXTURE_CACHE: dict[int, bytes] = {}
 
 
+def _box_sum_of_blocks(c: np.ndarray, reps: int, k: int) -> np.ndarray:
+    """``sum(np.roll(np.repeat(c, reps, axis=0), s, axis=0) for s in range(-k, k + 1))`` with the same
+    additions in the same order (so the same bits), from the blocks: for ``2 k + 1 <= reps + 1`` each
+    window spans at most two blocks, a run of ``m`` pixels of one and then ``2 k + 1 - m`` of the one
+    before, so each sum is one of ``2 k + 1`` per pair of blocks. Shape ``(reps * len(c), ...)``."""
+    w = 2 * k + 1
+    before = np.roll(c, 1, axis=0)
+    q = np.empty((w, *c.shape))  # q[m - 1]: c added m times, then `before` w - m times
+    acc = c.copy()
+    for m in range(w):
+        q[m] = acc
+        acc = acc + c
+    for step in range(1, w):
+        q[: w - step] += before
+    n = len(c) * reps
+    top = (np.arange(n) + k) % n  # each window's first pixel (np.roll by -k)
+    return q[np.minimum(top % reps + 1, w) - 1, top // reps]
+
+
 def _ground_texture(seed: int, n: int = 1024) -> bytes:
     """A soil-like grey texture with detail from 2 mm to 0.5 m (so stereo has something to match)."""
     if seed in _TEXTURE_CACHE:
@@ -139,11 +158,14 @@ def _ground_texture(seed: int, n: int = 1024) -> bytes:
     for octave, amp in ((4, 0.35), (16, 0.25), (64, 0.2), (256, 0.12), (1024, 0.08)):
         coarse = rng.uniform(-1, 1, (octave, octave))
         reps = n // octave
-        layer = np.kron(coarse, np.ones((reps, reps)))
-        if reps > 1:  # smooth the blocks a little (separable box blur, wraps around like the tiling)
+        if reps > 1:
+            # blocks of reps x reps pixels, smoothed a little: a separable box blur of 2k + 1
+            # pixels that wraps around like the tiling, along y and then along x
             k = max(1, reps // 2)
-            for axis in (0, 1):
-                layer = sum(np.roll(layer, s, axis=axis) for s in range(-k, k + 1)) / (2 * k + 1)
+            along_y = _box_sum_of_blocks(coarse, reps, k) / (2 * k + 1)  # (n, octave)
+            layer = _box_sum_of_blocks(along_y.T, reps, k).T / (2 * k + 1)
+        else:
+            layer = coarse
         img += amp * layer
     pebbles = rng.uniform(0, 1, (n, n)) < 0.004
     img[pebbles] += 0.8
