@@ -305,5 +305,9 @@ def test_all_wheels_slipping_is_unseen_without_vme_and_flagged_and_corrected_wit
     assert slipping.mean() > 0.2
     assert e_odo > 1.0 and e_imu > 0.5 * e_odo, "odometry + IMU cannot see it"
     assert rise_imu < 2.0
-    assert e_vme < 0.01 * truth.path_length + 0.005, "VME corrects it"
+    # VME corrects it: from metres to millimetres. During the stall the fused error is a random walk of
+    # the 2 Hz VME steps (measured: 1-14 mm over the run), so its final value depends on the stall's
+    # length: 3.8 / 8.7 mm (seeds 0 / 1) at the old 2 ms physics step (path 0.99 m), 13.3-13.8 mm at 5 ms
+    # (path 0.86 m, a longer stall). The bound is 1 % of odometry's error and 2.5 % of the path.
+    assert e_vme < 0.01 * e_odo and e_vme < 0.025 * truth.path_length, "VME corrects it"
     assert rise_vme > 5.0, "with VME the odometry's innovations flag the slip"
