@@ -466,6 +466,8 @@ def test_filter_params_out_of_range_at_construction():
         with pytest.raises(InputError) as exc:
             fusion.FilterParams(**{name: value})
         assert str(exc.value).startswith(f"{name}: ")
+        # the value in exponent form, not hundreds of digits
+        assert f"got {value:g}".replace("+", "") in str(exc.value) and len(str(exc.value)) < 120
 
 
 @pytest.mark.parametrize("value", [1e300, np.nan, np.inf, -np.inf])

@@ -26,3 +26,30 @@ pub mod traction;
 pub mod vision;
 
 pub use geometry::{GeometryError, Pose};
+
+/// A number as an error message shows it: plain where that is short (`0.25`, `-1`, `1000000`),
+/// in exponent form beyond (`1e200`, `2.5e-9`), so that a message never prints hundreds of digits.
+pub fn show_number(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e7).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::show_number;
+
+    #[test]
+    fn numbers_in_messages_stay_short() {
+        assert_eq!(show_number(1e200), "1e200");
+        assert_eq!(show_number(-2.5e-9), "-2.5e-9");
+        assert_eq!(show_number(1e6), "1000000");
+        assert_eq!(show_number(0.25), "0.25");
+        assert_eq!(show_number(-1.0), "-1");
+        assert_eq!(show_number(f64::NAN), "NaN");
+        assert!(show_number(f64::MAX).len() < 30);
+    }
+}

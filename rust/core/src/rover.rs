@@ -35,7 +35,7 @@ pub fn wheel_index(name: &str) -> Option<usize> {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum RoverError {
     /// A length, mass or torque that must be positive and finite is not.
-    #[error("{name}: expected a finite value > 0, got {value}")]
+    #[error("{name}: expected a finite value > 0, got {}", crate::show_number(*.value))]
     NotPositive { name: String, value: f64 },
     /// A position with NaN or infinity.
     #[error("{name}: expected finite coordinates, got {value:?}")]

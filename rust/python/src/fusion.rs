@@ -506,7 +506,10 @@ fn finite(py: Python<'_>, v: f64, name: &str) -> PyResult<f64> {
     } else {
         Err(input_error(
             py,
-            format!("{name}: expected a finite number, got {v}"),
+            format!(
+                "{name}: expected a finite number, got {}",
+                solero_core::show_number(v)
+            ),
         ))
     }
 }

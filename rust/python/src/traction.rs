@@ -54,7 +54,10 @@ fn state(
         if !v.is_finite() {
             return Err(input_error(
                 py,
-                format!("{name}: expected a finite number, got {v}"),
+                format!(
+                    "{name}: expected a finite number, got {}",
+                    solero_core::show_number(v)
+                ),
             ));
         }
     }

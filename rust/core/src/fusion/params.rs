@@ -180,7 +180,10 @@ pub(crate) fn check_range(
     } else {
         let bracket = if open_lo { "(" } else { "[" };
         Err(format!(
-            "{name}: expected a finite value in {bracket}{lo}, {hi}], got {v}"
+            "{name}: expected a finite value in {bracket}{}, {}], got {}",
+            crate::show_number(lo),
+            crate::show_number(hi),
+            crate::show_number(v)
         ))
     }
 }
