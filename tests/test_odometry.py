@@ -57,6 +57,10 @@ def test_fork_four_bar_matches_the_simulator():
     rover = Rover(Terrain.flat(0.8), seed=0)
     m, d = rover.model, rover.data
     m.opt.gravity[:] = 0  # hold the rover still in the air
+    # A static solve of the linkage: a short step and stiff equalities close the loop tightly (the
+    # simulator's 5 ms step and 10 ms solref leave ~1.7 mm of soft-constraint violation here).
+    m.opt.timestep = 0.002
+    m.eq_solref[:, 0] = 0.004
     geom = rover.geometry
     q_adr = {
         j: m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
@@ -159,12 +163,11 @@ def test_3d_odometry_beats_the_standard_method_on_every_sharp_edge(sharp_edges):
     assert gaps[3] > 3 * gaps[0], "the x gap grows from the 2 cm to the 11.6 cm block"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue #16: with the fork's stops of the climbing fix (-1.50 / 0.42 rad) the x gap at the 13 cm "
-    "block is 112.3 mm, 1.1 mm below the 11.6 cm block's 113.4 mm, more than twice the noise's standard error",
-)
 def test_the_x_gap_grows_with_every_higher_sharp_edge(sharp_edges):
+    """The paper's Fig. 3 claim in full. At the 5 ms physics step (issue #18) the x gap at the 13 cm
+    block is 120.0 mm against 109.0 mm at 11.6 cm, so it holds; at the 2 ms step it was 112.3 against
+    113.4 mm (an xfail then). Marginal either way: moving the block by 0-8 mm spreads the 13 cm gap
+    over 111-116 mm at 2 ms and 114-121 mm at 5 ms (NOTES-simspeed.md), as wide as the difference."""
     claim = sharp_edges.claims[0]
     assert claim.holds, claim.measured
 

@@ -115,3 +115,23 @@ def test_ci_runs_the_readme_test_command_verbatim():
     ci = (repo / ".ci" / "run").read_text().splitlines()
     assert blocks[1] in ci
     assert blocks[0].endswith("solero reproduce --out solero-report")
+
+
+def test_the_extension_is_built_for_the_stable_abi():
+    """One wheel serves every CPython >= 3.10 (pyo3's abi3-py310): the installed wheel's tag says
+    abi3 and the extension module is ``_core.abi3.so``. Checked on an install from a wheel (as
+    ``pip install .`` makes); a development copy of the module has no wheel to check."""
+    import importlib.metadata as md
+
+    origin = Path(solero.__file__).resolve().parent
+    try:
+        dist = md.distribution("solero")
+    except md.PackageNotFoundError:
+        pytest.skip("solero is not installed from a wheel (no distribution metadata)")
+    files = [f for f in (dist.files or []) if f.name.startswith("_core.") and f.suffix == ".so"]
+    if not files or Path(dist.locate_file(files[0])).resolve().parent != origin:
+        pytest.skip(f"the imported solero ({origin}) is not the installed wheel's")
+    wheel = dist.read_text("WHEEL") or ""
+    tags = [line.split(":", 1)[1].strip() for line in wheel.splitlines() if line.startswith("Tag:")]
+    assert tags and all("-abi3-" in t for t in tags), tags
+    assert Path(_core.__file__).name == "_core.abi3.so", _core.__file__
