@@ -25,7 +25,7 @@ import numpy as np
 
 import solero
 from solero import traction as tr
-from solero.sim import load_geometry
+from solero.sim import fork_spring, load_geometry, part_masses
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from test_traction import scipy_optimum  # the reference formulation, defined once
@@ -33,7 +33,7 @@ from test_traction import scipy_optimum  # the reference formulation, defined on
 
 def states(n: int) -> list[tr.TractionState]:
     out = []
-    spring = tr.fork_spring_torque(0.0)
+    spring = fork_spring()(0.0)
     for k in range(n):
         s = 0.1 * k * 0.02  # metres travelled at 0.1 m/s, 50 Hz
         out.append(
@@ -67,7 +67,7 @@ def measure(geom: solero.RoverGeometry, seq: list[tr.TractionState], variant: st
     """Median wall time per cycle of solero (warm-started, from Python) and of the scipy
     formulation on every ``len(seq) // scipy_cycles``-th state, with the LP counts and the largest
     difference of the optimum."""
-    opt = tr.TorqueOptimizer(geom, variant=variant)
+    opt = tr.TorqueOptimizer(geom, part_masses(), variant=variant)
     wall, inner, lps, ratios = [], [], [], []
     for s in seq:
         t0 = time.perf_counter()

@@ -8,7 +8,7 @@ import pytest
 
 from solero import InputError, _core
 from solero import fusion as F
-from solero.reference.filterpy_ekf import ReferenceEKF
+from solero.reference.filterpy_ekf import ReferenceEKF, model_monte_carlo
 
 pytest.importorskip("filterpy.kalman", reason="filterpy is a dependency of solero")
 
@@ -150,7 +150,7 @@ def test_nees_is_inside_its_95_percent_bounds_on_the_models_own_monte_carlo():
     attitude (9 dof) stays inside the two-sided 95% chi-square bounds of the 20-run average at
     least 90% of the time (a wrong Jacobian, discretisation or information update fails this)."""
     params = F.FilterParams(rate_sigma=0.2, acceleration_sigma=0.2, gyro_bias_sigma=0.005, accel_bias_sigma=0.05)
-    mc = F.model_monte_carlo(params, runs=20, duration=30.0)
+    mc = model_monte_carlo(params, runs=20, duration=30.0)
     print(
         f"\nNEES (9 dof, {mc['runs']} runs): mean {mc['nees'].mean():.2f}, bounds [{mc['lo']:.2f}, {mc['hi']:.2f}], "
         f"inside {mc['inside']:.0%} of the time"

@@ -194,7 +194,7 @@ def test_motion_estimation_never_panics(a, b):
 )
 def test_the_torque_optimiser_never_panics(v, contact):
     from solero import traction
-    from solero.sim import load_geometry
+    from solero.sim import load_geometry, part_masses
 
     geometry = load_geometry()
     try:
@@ -212,7 +212,7 @@ def test_the_torque_optimiser_never_panics(v, contact):
         assert str(exc)
         return
     try:
-        res = traction.optimise_torques(geometry, state)
+        res = traction.optimise_torques(geometry, state, masses=part_masses())
     except (InputError, TypeError) as exc:
         assert str(exc)
         return
@@ -257,7 +257,7 @@ def test_frozen_encoders_never_panics(wheel_angle, speed):
         log = SensorLog(
             {
                 "encoders": {"t": np.arange(1, n + 1) * 0.02, "wheel_angle": wheel_angle},
-                "commands": {"t": np.arange(1, n + 1) * 0.02, "speed": np.full(n, speed)},
+                "commands": {"t": np.arange(1, n + 1) * 0.02, "speed": np.full(n, speed), "curvature": np.zeros(n)},
             }
         )
     except InputError as exc:

@@ -14,8 +14,9 @@ import pytest
 
 import solero
 from solero import InputError
+from solero.control import ControlOutput
 from solero.sim import Patch, Rates, Rover, SensorNoise, SimulationError, Terrain, load_geometry
-from solero.sim.control import ControlOutput, WheelSpeedPI
+from solero.sim.control import WheelSpeedPI
 
 WHEEL_DIAMETER = 0.116
 

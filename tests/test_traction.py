@@ -19,12 +19,17 @@ from scipy.optimize import linprog
 import solero
 from solero import traction as tr
 from solero.errors import InputError
-from solero.sim import Rover, Terrain, load_geometry
+from solero.sim import Rover, Terrain, fork_spring, load_geometry, part_masses
 
 
 @pytest.fixture(scope="module")
 def geometry():
     return load_geometry()
+
+
+@pytest.fixture(scope="module")
+def masses():
+    return part_masses()
 
 
 def random_state(rng: np.random.Generator) -> tr.TractionState:
@@ -35,7 +40,7 @@ def random_state(rng: np.random.Generator) -> tr.TractionState:
         roll=float(rng.uniform(-0.2, 0.2)),
         pitch=float(rng.uniform(-0.3, 0.3)),
         contact_angle=rng.uniform(-0.4, 0.4, 6),
-        fork_spring_torque_nm=tr.fork_spring_torque(0.0) * float(rng.uniform(0.6, 1.4)),
+        fork_spring_torque_nm=fork_spring()(0.0) * float(rng.uniform(0.6, 1.4)),
     )
 
 
@@ -72,12 +77,12 @@ def scipy_optimum(M: np.ndarray, R: np.ndarray, tau_max: float, n_cap: float, va
 
 
 # --------------------------------------------------------------------------------------- model
-def test_model_has_the_papers_shape_and_reproduces_the_weight(geometry):
-    M, R = tr.quasi_static_model(geometry, tr.TractionState.level())
+def test_model_has_the_papers_shape_and_reproduces_the_weight(geometry, masses):
+    M, R = tr.quasi_static_model(geometry, tr.TractionState.level(), masses=masses)
     assert M.shape == (15, 20) and R.shape == (15,)
     W = geometry.mass_kg * 9.81
     assert R[8] == pytest.approx(W, rel=1e-12)  # vertical force balance carries the weight
-    M3, _ = tr.quasi_static_model(geometry, tr.TractionState.level(), variant="full3d")
+    M3, _ = tr.quasi_static_model(geometry, tr.TractionState.level(), masses=masses, variant="full3d")
     assert M3.shape == (15, 24)
     assert np.linalg.matrix_rank(M) == 15  # 15 independent equations, 5-dimensional null space
 
@@ -112,12 +117,12 @@ def test_mujoco_static_forces_satisfy_the_model(static_results):
 
 
 # ----------------------------------------------------------------------------------- optimiser
-def test_optimum_matches_an_independent_scipy_bisection(geometry):
+def test_optimum_matches_an_independent_scipy_bisection(geometry, masses):
     rng = np.random.default_rng(7)
     W = geometry.mass_kg * 9.81
     checked = 0
     for variant in ("paper", "full3d"):
-        opt = tr.TorqueOptimizer(geometry, variant=variant)
+        opt = tr.TorqueOptimizer(geometry, masses, variant=variant)
         for _ in range(12):
             state = random_state(rng)
             res = opt.solve(state)
@@ -135,11 +140,11 @@ def test_optimum_matches_an_independent_scipy_bisection(geometry):
     assert checked >= 16, f"only {checked} random states were feasible"
 
 
-def test_warm_start_gives_the_same_optimum_with_fewer_lps(geometry):
+def test_warm_start_gives_the_same_optimum_with_fewer_lps(geometry, masses):
     rng = np.random.default_rng(3)
     base = random_state(rng)
-    warm = tr.TorqueOptimizer(geometry)
-    cold = tr.TorqueOptimizer(geometry, warm_start=False)
+    warm = tr.TorqueOptimizer(geometry, masses)
+    cold = tr.TorqueOptimizer(geometry, masses, warm_start=False)
     lps_warm = lps_cold = 0
     for k in range(20):
         s = tr.TractionState(
@@ -154,26 +159,29 @@ def test_warm_start_gives_the_same_optimum_with_fewer_lps(geometry):
     assert lps_warm < lps_cold
 
 
-def test_flat_ground_needs_no_traction(geometry):
-    res = tr.optimise_torques(geometry, tr.TractionState.level(fork_spring_torque_nm=tr.fork_spring_torque(0.0)))
+def test_flat_ground_needs_no_traction(geometry, masses):
+    level = tr.TractionState.level(fork_spring_torque_nm=fork_spring()(0.0))
+    res = tr.optimise_torques(geometry, level, masses=masses)
     assert res.ok and res.ratio < 1e-6
     assert np.allclose(res.torques, 0.0, atol=1e-6)
     assert res.normal.sum() == pytest.approx(geometry.mass_kg * 9.81, rel=1e-6)
 
 
-def test_lifted_wheel_infeasible_and_no_contact_are_flagged_never_nan(geometry):
-    spring = tr.fork_spring_torque(0.0)
+def test_lifted_wheel_infeasible_and_no_contact_are_flagged_never_nan(geometry, masses):
+    spring = fork_spring()(0.0)
     lifted = tr.TractionState.level(
         pitch=-0.1, in_contact=np.array([False, True, True, True, True, True]), fork_spring_torque_nm=spring
     )
-    res = tr.optimise_torques(geometry, lifted)
+    res = tr.optimise_torques(geometry, lifted, masses=masses)
     assert not res.ok and res.flag == "lifted_wheel" and "front" in res.reason, res
     assert res.torques[0] == 0.0 and res.normal[0] == 0.0 and np.all(np.isfinite(res.torques))
     assert res.ratio < 0.5
-    steep = tr.optimise_torques(geometry, tr.TractionState.level(pitch=-1.3, fork_spring_torque_nm=spring))
+    steep = tr.optimise_torques(
+        geometry, tr.TractionState.level(pitch=-1.3, fork_spring_torque_nm=spring), masses=masses
+    )
     assert steep.flag == "infeasible" and steep.reason
     assert np.all(steep.torques == 0.0) and math.isinf(steep.ratio) and not np.any(np.isnan(steep.normal))
-    none = tr.optimise_torques(geometry, tr.TractionState.level(in_contact=np.zeros(6, bool)))
+    none = tr.optimise_torques(geometry, tr.TractionState.level(in_contact=np.zeros(6, bool)), masses=masses)
     assert none.flag == "infeasible" and "no wheel" in none.reason
 
 
@@ -194,7 +202,7 @@ def test_bad_states_raise_input_error(kwargs, match):
         tr.TractionState.level(**kwargs)
 
 
-def test_bad_masses_and_settings_raise_input_error(geometry):
+def test_bad_masses_and_settings_raise_input_error(geometry, masses):
     with pytest.raises(InputError, match="total_kg"):
         tr.PartMasses(-1.0, (0, 0, 0))
     with pytest.raises(InputError, match="carrier_kg"):
@@ -202,28 +210,57 @@ def test_bad_masses_and_settings_raise_input_error(geometry):
     with pytest.raises(InputError, match="masses"):
         tr.PartMasses(2.0, (0, 0, 0), carrier_kg=0.5, fork_kg=0.5)
     with pytest.raises(InputError, match="variant"):
-        tr.TorqueOptimizer(geometry, variant="planar")
+        tr.TorqueOptimizer(geometry, masses, variant="planar")
     with pytest.raises(InputError, match="tolerance"):
-        tr.TorqueOptimizer(geometry, tolerance=-1.0)
+        tr.TorqueOptimizer(geometry, masses, tolerance=-1.0)
     with pytest.raises(InputError, match="geometry"):
-        tr.TorqueOptimizer("rover")
+        tr.TorqueOptimizer("rover", masses)
+    with pytest.raises(InputError, match="masses"):
+        tr.TorqueOptimizer(geometry, {"total_kg": 7.0})
     with pytest.raises(InputError, match="contact_angle"):
-        tr.optimise_torques(geometry, tr.TractionState.level(contact_angle=np.full(6, 1.7)))
+        tr.optimise_torques(geometry, tr.TractionState.level(contact_angle=np.full(6, 1.7)), masses=masses)
     with pytest.raises(InputError, match="state"):
-        tr.TorqueOptimizer(geometry).solve({"pitch": 0.0})
+        tr.TorqueOptimizer(geometry, masses).solve({"pitch": 0.0})
     with pytest.raises(InputError, match="kp"):
         tr.PredictiveController(kp=-1.0)
     with pytest.raises(InputError, match="name"):
         tr.make_controller("adaptive")
     with pytest.raises(InputError, match="fork"):
-        tr.fork_spring_torque(float("nan"))
+        fork_spring()(float("nan"))
+    with pytest.raises(InputError, match="angle"):
+        tr.ForkSpring([0.1, 0.0], [1.0, 1.0])
+    with pytest.raises(InputError, match="torque"):
+        tr.ForkSpring([0.0, 0.1], [1.0, float("inf")])
+    with pytest.raises(InputError, match="masses"):
+        tr.PredictiveController(masses="7 kg")
+    with pytest.raises(InputError, match="fork_spring"):
+        tr.PredictiveController(fork_spring=lambda q: 0.0)
 
 
 def test_fork_spring_pushes_the_front_wheel_down(geometry):
     # Preloaded (MODELLING: the front wheel carries ~15 % of the weight at rest): positive torque,
     # falling as the front wheel drops (the spring extends).
-    taus = [tr.fork_spring_torque(q) for q in (-0.4, 0.0, 0.3)]
+    spring = fork_spring()
+    taus = [spring(q) for q in (-0.4, 0.0, 0.3)]
     assert all(t > 0 for t in taus) and taus[0] > taus[1] > taus[2]
+    assert spring(-10.0) == spring.torque[0] and spring(10.0) == spring.torque[-1]  # held at the ends
+
+
+def test_the_simulators_part_masses_are_its_geometrys(geometry):
+    m = part_masses()
+    assert m.total_kg == geometry.mass_kg
+    assert m.centre_of_mass == tuple(geometry.to_dict()["centre_of_mass"])
+    assert 0 < m.carrier_kg and 0 < m.fork_kg
+    assert part_masses() is m and fork_spring() is fork_spring()  # read once per model
+
+
+def test_a_predictive_controller_without_the_rovers_parts_says_what_it_needs(geometry):
+    # traction reads no model: the masses and the spring come from the caller (or the simulator)
+    with pytest.raises(InputError, match="masses= and fork_spring="):
+        tr.PredictiveController().reset(geometry)
+    c = tr.PredictiveController(masses=part_masses(), fork_spring=fork_spring())
+    c.reset(geometry)
+    assert c.masses is part_masses()
 
 
 # ---------------------------------------------------------------------------------- controllers
@@ -252,6 +289,19 @@ def test_controller_names_and_variants():
     assert c.contacts == "oracle"
     with pytest.raises(InputError, match="contacts"):
         tr.PredictiveController(contacts="lidar")
+
+
+def test_the_simulator_builds_the_named_controllers_with_its_rovers_parts():
+    from solero.sim import CONTROLLER_NAMES, controller_named
+
+    assert CONTROLLER_NAMES == ("speed", *tr.CONTROLLER_NAMES)
+    for name in tr.CONTROLLER_NAMES:
+        c = controller_named(name)
+        if name.startswith("predictive"):
+            assert c.masses is part_masses() and c.fork_spring is fork_spring()
+    assert controller_named("predictive_paper").variant == "paper"
+    with pytest.raises(InputError, match="controller"):
+        controller_named("fuzzy")
 
 
 def test_traction_is_exported():

@@ -5,10 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from . import __version__
+from . import __version__, fusion
 from ._validate import output_dir
 from .errors import InputError, SoleroError
+from .experiments import PAPER_CLAIMS, registry
+from .io import read_rosbag, write_rosbag
+from .log import SensorLog
+from .report import reproduce
+from .trajectory import Trajectory
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -117,13 +123,6 @@ def _pairs(text: str | None, option: str) -> dict[str, str]:
 
 
 def _fuse(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from .fusion import run
-    from .io import read_rosbag, write_rosbag
-    from .log import SensorLog
-    from .trajectory import Trajectory
-
     sensors = tuple(s.strip() for s in args.sensors.split(",") if s.strip())
     if not sensors or any(s not in FUSE_SENSORS for s in sensors) or len(set(sensors)) != len(sensors):
         raise InputError(f"--sensors: expected distinct names from {', '.join(FUSE_SENSORS)}, got {args.sensors!r}")
@@ -157,7 +156,7 @@ def _fuse(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
         )
     fusion_sensors, kwargs = fusion_arguments(log, sensors)
-    result = run(log, sensors=fusion_sensors, **kwargs)
+    result = fusion.run(log, sensors=fusion_sensors, **kwargs)
     traj = result.trajectory
     origin_ns = 0 if args.relative_time else int(log.meta.get("rosbag", {}).get("time_origin_ns", 0))
     if fmt == "tum":
@@ -177,6 +176,8 @@ def _fuse(args: argparse.Namespace) -> int:
     dropped = log.meta.get("rosbag", {}).get("dropped", {})
     if dropped:
         print(f"note: dropped messages whose time did not increase: {dropped}")
+    if result.encoder_check.startswith("not checked"):
+        print(f"note: frozen encoders {result.encoder_check}")
     print(f"fused {len(traj)} poses over {traj.duration:.1f} s ({'+'.join(sensors)}) -> {out}")
     return 0
 
@@ -188,8 +189,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command in ("reproduce", "sweep"):
             output_dir(args.out, "--out", create=False)  # before any work: an existing file is not a folder
         if args.command == "reproduce":
-            from .report import reproduce
-
             m = reproduce(args.out, quick=args.quick, only=args.only, seed=args.seed, progress=not args.no_progress)
             failed = [n for n, e in m["experiments"].items() if e["status"] != "ok"]
             claims = m["claims"]
@@ -203,6 +202,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"Report: {args.out}/index.html (also report.md, metrics.json)")
             return 1 if failed else 0
         if args.command == "sweep":
+            # not at the top: the sweep loads MuJoCo and matplotlib (3 s), which `solero fuse` and
+            # `solero --version` do without (the one function-local import, tests/test_layout.py)
             from .sweep import grid, run_sweep
 
             cells = grid(args.terrains, args.frictions, args.controllers, args.seeds, args.distance)
@@ -216,8 +217,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "fuse":
             return _fuse(args)
         if args.command == "experiments":
-            from .experiments import PAPER_CLAIMS, registry
-
             exps = registry()
             print(f"{len(exps)} registered experiment(s):")
             for name, e in exps.items():

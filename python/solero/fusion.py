@@ -86,10 +86,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
+from . import odometry as _odometry
 from ._validate import float_array
 from .errors import InputError
+from .io.geodetic import gnss_fixes
 from .log import SensorLog
 from .trajectory import Trajectory
+from .vision import StereoCamera, _matrix_from_pose
 
 __all__ = [
     "DIAGNOSTIC_SENSORS",
@@ -104,7 +107,6 @@ __all__ = [
     "heading_from_course",
     "imu_point_to_o",
     "initial_state",
-    "model_monte_carlo",
     "odometry_measurements",
     "params_for",
     "run",
@@ -334,6 +336,10 @@ class FusionResult:
         odometry_frozen: times of the odometry measurements left out because the encoders were
             frozen while the rover was commanded to move (:func:`solero.odometry.frozen_encoders`):
             an encoder dropout, flagged.
+        encoder_check: whether that check ran: ``"checked"``; ``"off"`` (no odometry fused, or
+            ``skip_frozen_encoders=False``); or ``"not checked: ..."`` saying what was missing (the
+            log's ``commands`` stream, without which a frozen encoder cannot be told from a
+            commanded stop, or its ``encoders``).
         still: ``(K, 2)`` the still intervals (start, end; s) the detector found; zero-velocity and
             zero-rate updates were applied within them.
         skipped_before_t0: measurements before the start time, left out (``skip_before_t0``).
@@ -352,6 +358,7 @@ class FusionResult:
     diagnostics: dict[str, np.ndarray]
     vme_unmatched: int
     odometry_frozen: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    encoder_check: str = "off"
     still: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     skipped_before_t0: int = 0
     monitor: dict[str, np.ndarray] = field(default_factory=dict)
@@ -485,8 +492,6 @@ def vme_measurements(estimates: Sequence, camera: object) -> dict[str, np.ndarra
             ``solero.vision.run(log).estimates``); those with ``ok = False`` carry no motion.
         camera: a :class:`solero.vision.StereoCamera` with ``body_from_left``.
     """
-    from .vision import StereoCamera, _matrix_from_pose
-
     if not isinstance(camera, StereoCamera) or camera.body_from_left is None:
         raise InputError("camera: expected a solero.vision.StereoCamera with body_from_left")
     b = _matrix_from_pose(camera.body_from_left, "camera.body_from_left")
@@ -593,11 +598,12 @@ def run(
         align_to_imu: apply every other sensor's measurement at the latest IMU time at or before it
             (at most one IMU period late), so that the filter predicts only from IMU sample to IMU
             sample. Off by default (measured on the simulated sharp edges: the goal error grows).
-        (a ``commands`` stream with ``speed`` m/s, and ``curvature`` 1/m, tells the still detector
+        (the log's ``commands`` stream, ``speed`` m/s and ``curvature`` 1/m, tells the still detector
         when the rover was told to move: it is not still then, whatever its IMU says.)
         skip_frozen_encoders: leave out the odometry measurements over encoder samples that
             :func:`solero.odometry.frozen_encoders` flags (needs the log's ``encoders`` and
-            ``commands``; their times are in :attr:`FusionResult.odometry_frozen`).
+            ``commands``; their times are in :attr:`FusionResult.odometry_frozen`, and
+            :attr:`FusionResult.encoder_check` says whether the check could run).
         output_every: record the state after every ``output_every``-th distinct time (and the
             last); the diagnostics keep every update. The output is 768 bytes per record, so a
             10-minute 200 Hz log is about 90 MB at 1 and under 5 MB at 20 (10 Hz).
@@ -637,16 +643,19 @@ def run(
     if "inclinometer" in sensors:
         need("inclinometer")
         incl_t, incl = log.inclinometer.t, np.column_stack([log.inclinometer.roll, log.inclinometer.pitch])
-    odo_t, odo, frozen_t = np.zeros(0), _empty(4), np.zeros(0)
+    odo_t, odo, frozen_t, encoder_check = np.zeros(0), _empty(4), np.zeros(0), "off"
     if "odometry" in sensors:
         if odometry is None:
             need("encoders")
-            from . import odometry as _odometry
-
             odometry = _odometry.run(log, "3d")
         odo_t, odo = odometry_measurements(odometry, odometry_every)
-        if skip_frozen_encoders and log is not None and "encoders" in log and "commands" in log:
-            odo_t, odo, frozen_t = _without_frozen(log, odometry, odometry_every, odo_t, odo)
+        if skip_frozen_encoders:
+            missing = [s for s in ("encoders", "commands") if log is None or s not in log]
+            if missing:
+                encoder_check = f"not checked: the log has no {' or '.join(map(repr, missing))} stream"
+            else:
+                odo_t, odo, frozen_t = _without_frozen(log, odometry, odometry_every, odo_t, odo)
+                encoder_check = "checked"
     image_t, vme_t0, vme_t1, vme_z, vme_cov = np.zeros(0), np.zeros(0), np.zeros(0), _empty(6), _empty(36)
     if "vme" in sensors:
         if vme is None:
@@ -672,8 +681,6 @@ def run(
         )
     if "gnss" in sensors:
         need("gnss")
-        from .io import gnss_fixes
-
         fixes = gnss_fixes(log)
     if "position" in sensors or "gnss" in sensors:
         if fixes is None:
@@ -703,12 +710,9 @@ def run(
     f = RoverFilter(float(t0), np.asarray(x0, dtype=float), np.asarray(P0, dtype=float), params)
     c = np.ascontiguousarray
     commands = {}
-    if log is not None and "commands" in log and "speed" in log.commands:
-        cmd = log.commands
-        speed = float_array(cmd.speed, "log.commands.speed", (len(cmd.t),))
-        curvature = (
-            float_array(cmd.curvature, "log.commands.curvature", (len(cmd.t),)) if "curvature" in cmd else 0 * speed
-        )
+    if log is not None and "commands" in log:
+        cmd = log.commands  # a standard stream: speed and curvature are there, finite
+        speed, curvature = np.asarray(cmd.speed, dtype=float), np.asarray(cmd.curvature, dtype=float)
         commands = {"cmd_t": c(cmd.t, dtype=float), "cmd": c(np.column_stack([speed, speed * curvature]))}
     out = _core.fusion_run(
         f,
@@ -750,6 +754,7 @@ def run(
         diagnostics,
         int(out["vme_unmatched"]),
         frozen_t,
+        encoder_check,
         out["still"],
         int(out["skipped_before_t0"]),
         _monitor_table(out),
@@ -838,7 +843,7 @@ def _first_motion(log: SensorLog | None, odometry: Trajectory | None, params: _c
     """The first time the log's commands or its odometry say the rover moves (inf if neither)."""
     d = params.to_dict()
     t = np.inf
-    if log is not None and "commands" in log and "speed" in log.commands:
+    if log is not None and "commands" in log:
         moving = np.abs(np.asarray(log.commands.speed, dtype=float)) > d["still_odometry_speed"]
         if moving.any():
             t = min(t, float(log.commands.t[np.argmax(moving)]))
@@ -931,9 +936,7 @@ def _without_frozen(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The odometry measurements without those whose interval holds a frozen encoder sample, and
     the times of those left out."""
-    from .odometry import frozen_encoders
-
-    frozen = frozen_encoders(log)
+    frozen = _odometry.frozen_encoders(log)
     if not frozen.any():
         return odo_t, odo, np.zeros(0)
     ends = odometry.t[:: int(every)]
@@ -941,50 +944,3 @@ def _without_frozen(
     bad = np.zeros(len(odo_t), bool)
     bad[np.clip(hits - 1, 0, len(odo_t) - 1)[(hits >= 1) & (hits <= len(odo_t))]] = True
     return odo_t[~bad], odo[~bad], odo_t[bad]
-
-
-def model_monte_carlo(params: _core.FilterParams, runs: int = 20, duration: float = 30.0, seed: int = 0) -> dict:
-    """The filter's consistency on data drawn from its own model (``runs`` runs of ``duration`` s,
-    IMU 100 Hz, inclinometer 50 Hz, odometry 10 Hz; :func:`solero.reference.filterpy_ekf.simulate_model`):
-    the NEES of position, velocity and attitude (9 dof) every 0.1 s, averaged over the runs, against
-    the two-sided 95% chi-square bounds of that average.
-
-    Returns:
-        ``t``, ``nees`` (run-averaged), ``lo``, ``hi``, ``inside`` (fraction of times within the
-        bounds), ``runs``.
-    """
-    from scipy.stats import chi2
-
-    from .reference.filterpy_ekf import simulate_model
-
-    if not (isinstance(runs, int) and runs >= 1):
-        raise InputError(f"runs: expected an integer >= 1, got {runs!r}")
-    # the model's own data: no still phases or wheels, so no motion constraints or vibration
-    params = _with(params, zero_velocity=False, nonholonomic=False, accel_noise_from_window=False)
-    series, times = [], []
-    for k in range(runs):
-        x0, P0, rows = simulate_model(params, seed + k, duration)
-        f = RoverFilter(0.0, x0, P0, params)
-        nees, ts = [], []
-        for r in rows:
-            f.update_imu(r["t"], *r["imu"])
-            if "incl" in r:
-                f.update_inclinometer(r["t"], *r["incl"])
-            if "odo" in r:
-                f.update_odometry(r["t"], *r["odo"])
-                e = f.x[:9] - r["x"][:9]
-                e[8] = (e[8] + np.pi) % (2 * np.pi) - np.pi
-                nees.append(float(e @ np.linalg.solve(f.P[:9, :9], e)))
-                ts.append(r["t"])
-        series.append(nees)
-        times = ts
-    avg = np.mean(series, axis=0)
-    lo, hi = chi2.ppf(0.025, runs * 9) / runs, chi2.ppf(0.975, runs * 9) / runs
-    return {
-        "t": np.asarray(times),
-        "nees": avg,
-        "lo": float(lo),
-        "hi": float(hi),
-        "inside": float(np.mean((avg >= lo) & (avg <= hi))),
-        "runs": runs,
-    }

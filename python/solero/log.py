@@ -16,12 +16,20 @@ stream           fields (shape per sample, unit)
 ``stereo``       ``left``, ``right`` (H, W) uint8: rectified grey images
 ``truth``        ``poses`` (7,): ``world_from_body`` as ``x y z qw qx qy qz`` (simulator or mocap)
 ``wheels``       ``slip`` (6,) (longitudinal slip ratio); ``normal_force`` (6,) N (simulator only)
+``commands``     ``speed`` () m/s: the commanded speed of O along body x; ``curvature`` () 1/m: the
+                 commanded path curvature (positive turns left): what the rover was told to do (its
+                 navigation's command), at the control rate. The simulator adds the controller's
+                 output: ``torque`` (6,) N·m, ``steering`` (2,) rad [front, rear]. Read by the
+                 fusion's still detector and frozen-encoder check.
 ``gnss``         ``latitude`` () deg; ``longitude`` () deg (WGS84); ``altitude`` () m above the WGS84
                  ellipsoid (as ``sensor_msgs/NavSatFix``, not above sea level); ``cov`` (3, 3) m²:
                  NavSatFix's ``position_covariance``, row-major over east, north, up. Optional:
                  ``status`` () NavSatStatus (-1 no fix, 0 fix, 1 SBAS, 2 GBAS); ``cov_type`` ()
                  NavSatFix's ``position_covariance_type`` (0 unknown, 1 approximated, 2 diagonal, 3 known)
 ===============  ==============================================================================
+
+Without ``commands``, the fusion cannot tell frozen encoders from a commanded stop:
+:attr:`solero.fusion.FusionResult.encoder_check` then says the check did not run.
 
 With GNSS the world frame is local east-north-up at ``meta["enu_origin"]`` = ``[lat_deg, lon_deg,
 alt_m]`` (x east, y north, z up): :func:`solero.io.gnss_fixes` turns a ``gnss`` stream into the
@@ -49,6 +57,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _core
 from ._io import atomic_write, open_regular
 from ._validate import timestamps
 from .errors import FileFormatError, InputError
@@ -73,6 +82,7 @@ STANDARD_STREAMS: dict[str, dict[str, tuple[str, tuple[int | None, ...]]]] = {
     "truth": {"poses": ("f", (7,))},
     "wheels": {"slip": ("f", (6,)), "normal_force": ("f", (6,))},
     "gnss": {"latitude": ("f", ()), "longitude": ("f", ()), "altitude": ("f", ()), "cov": ("f", (3, 3))},
+    "commands": {"speed": ("f", ()), "curvature": ("f", ())},
 }
 
 
@@ -289,12 +299,10 @@ class SensorLog:
         Args:
             compress: deflate the arrays (smaller, slower; images compress well).
         """
-        from . import __version__
-
         header = {
             "format": FORMAT_NAME,
             "schema_version": SCHEMA_VERSION,
-            "solero_version": __version__,
+            "solero_version": _core.__version__,
             "streams": {name: list(s) for name, s in self._streams.items()},
             "meta": self.meta,
         }

@@ -22,10 +22,12 @@ from pathlib import Path
 from ._io import atomic_write, open_regular
 from ._validate import output_dir
 from .errors import InputError
+from .experiments.traction import _pairs, check_surface, drive_cell
+from .traction import CONTROLLER_NAMES
 
 __all__ = ["Cell", "grid", "run_sweep", "tidy_table"]
 
-CONTROLLERS = ("predictive", "predictive_paper", "predictive_oracle", "reactive")
+CONTROLLERS = CONTROLLER_NAMES
 COLUMNS = (
     "terrain",
     "friction",
@@ -71,8 +73,6 @@ def grid(
     Raises:
         InputError: an empty axis, an unknown terrain or controller, a bad friction, seed or distance.
     """
-    from .experiments.traction import check_surface
-
     for name, axis in (
         ("terrains", terrains),
         ("frictions", frictions),
@@ -102,8 +102,6 @@ def grid(
 
 def run_cell(cell: Cell) -> dict:
     """Runs one cell (in a worker process)."""
-    from .experiments.traction import drive_cell
-
     out = drive_cell(cell.terrain, cell.friction, cell.controller, cell.seed, cell.distance_m)
     out["distance_commanded_m"] = cell.distance_m
     return out
@@ -227,8 +225,6 @@ def _plots(results: Sequence[dict], out: Path) -> list[str]:
     fig.savefig(p, dpi=100)
     plt.close(fig)
     figures.append(str(p))
-    from .experiments.traction import _pairs
-
     pairs = _pairs([r for r in results if r["controller"] in ("predictive", "reactive")])
     if pairs:
         fig, ax = plt.subplots(figsize=(6, 3.5))

@@ -14,46 +14,48 @@ the two controllers, predictive and reactive.
   torque of a PID loop on the rover's speed, shared as ``M_wi = (N_i / N_m) M_c`` (Eq. 3). The
   contact angles come from 3D-Odometry (:class:`solero.odometry.Odometry`) fed with the readings.
   It optimises with full 3D contact forces by default (``variant="full3d"``); the paper's
-  20-unknown model is ``variant="paper"`` (``make_controller("predictive_paper")``).
+  20-unknown model is ``variant="paper"`` (``make_controller("predictive_paper")``). It needs the
+  rover's :class:`PartMasses` and :class:`ForkSpring`.
 - :class:`ReactiveController`: the baseline of NASA's FIDO rover (Baumgartner et al. 2000),
   per-wheel speed control to set points consistent with the rover's motion, with the wheels that
   deviate from the nominal velocity profile detected and their set points corrected by a vote.
 
-Both controllers implement the simulator's controller interface
-(:class:`solero.sim.control.Controller`), so ``Rover(terrain, controller="predictive")`` works.
+Both controllers implement the controller interface of :mod:`solero.control`, so
+``Rover(terrain, controller="predictive")`` works. This module reads no rover model: the geometry,
+the part masses and the fork spring are arguments (for the simulated SOLERO:
+:func:`solero.sim.load_geometry`, :func:`solero.sim.part_masses`, :func:`solero.sim.fork_spring`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _core
 from ._validate import float_array
+from .control import ControlInput, ControlOutput, pi_torque
 from .errors import InputError
-
-if TYPE_CHECKING:  # the simulator imports this module: no import cycle at run time
-    from .sim.control import ControlInput, ControlOutput
+from .odometry import Odometry
 
 __all__ = [
+    "CONTROLLER_NAMES",
+    "ForkSpring",
     "PartMasses",
     "PredictiveController",
     "ReactiveController",
     "TorqueOptimizer",
     "TorqueResult",
     "TractionState",
-    "fork_spring_torque",
     "make_controller",
     "optimise_torques",
-    "part_masses",
     "quasi_static_model",
 ]
 
 VARIANTS = ("paper", "full3d")
+#: The names of :func:`make_controller`.
+CONTROLLER_NAMES: tuple[str, ...] = ("predictive", "predictive_paper", "predictive_oracle", "reactive")
 
 
 # ------------------------------------------------------------------------------------ the state
@@ -70,7 +72,7 @@ class TractionState:
             convention: elevation of the ground tangent relative to body x, positive rising ahead).
         in_contact: ``(6,)`` booleans, which wheels touch the ground (default all).
         fork_spring_torque_nm: generalised force of the fork spring on the fork angle, N·m
-            (:func:`fork_spring_torque`).
+            (a :class:`ForkSpring` at the fork angle).
 
     Raises:
         InputError: wrong shapes, NaN or infinite values.
@@ -156,108 +158,37 @@ class PartMasses:
         object.__setattr__(self, "centre_of_mass", tuple(com.tolist()))
 
 
-@lru_cache(maxsize=4)
-def _model_parts(path: str | None) -> tuple[PartMasses, np.ndarray, np.ndarray]:
-    """Masses and the fork spring's torque table from a MuJoCo model (cached per path)."""
-    import mujoco
+class ForkSpring:
+    """The fork spring's generalised force on the fork angle, N·m, as a table over the fork's travel,
+    interpolated linearly: ``spring(fork)`` (positive: the front wheel is pushed down). For the
+    simulated SOLERO, :func:`solero.sim.fork_spring` computes it from the MuJoCo model's spring and
+    four-bar.
 
-    from .sim.geometry import _id, geometry_from_model
-    from .sim.model import MODEL_PATH
+    Args:
+        angle: ``(K,)`` fork angles, rad, increasing (K >= 2).
+        torque: ``(K,)`` the generalised force at each, N·m.
 
-    model = mujoco.MjModel.from_xml_path(str(path or MODEL_PATH))
-    geometry = geometry_from_model(model)
+    Raises:
+        InputError: wrong shapes, non-finite values, angles that do not increase.
+    """
 
-    def body_mass(name: str) -> float:
-        return float(model.body_mass[_id(model, mujoco.mjtObj.mjOBJ_BODY, name)])
+    def __init__(self, angle: object, torque: object) -> None:
+        q = float_array(angle, "angle", (None,), copy=True)
+        if len(q) < 2 or not np.all(np.diff(q) > 0):
+            raise InputError(f"angle: expected at least two increasing fork angles, got {len(q)} values")
+        tau = float_array(torque, "torque", (len(q),), copy=True)
+        q.setflags(write=False)
+        tau.setflags(write=False)
+        self.angle, self.torque = q, tau
 
-    masses = PartMasses(
-        total_kg=geometry.mass_kg,
-        centre_of_mass=tuple(geometry.to_dict()["centre_of_mass"]),
-        carrier_kg=body_mass("carrier_front_left") + body_mass("wheel_front_left"),
-        fork_kg=body_mass("fork") + body_mass("steer_front") + body_mass("wheel_front"),
-    )
-    q, tau = _spring_table(model)
-    return masses, q, tau
+    def __call__(self, fork: float) -> float:
+        """The generalised force at fork angle ``fork`` (rad), N·m (held at the ends of the table)."""
+        if isinstance(fork, bool) or not (isinstance(fork, (int, float, np.floating)) and math.isfinite(fork)):
+            raise InputError(f"fork: expected a finite fork angle (rad), got {fork!r}")
+        return float(np.interp(fork, self.angle, self.torque))
 
-
-def _spring_table(model) -> tuple[np.ndarray, np.ndarray]:
-    """``tau(q) = -dV/dq`` over the fork's travel, the four-bar closed by Newton's method on the
-    loop constraint at every angle: ``V`` is the spring's ``k (l - l0)^2 / 2`` plus the weight of
-    every fork part at the level pose, less the weight that the model lumps at the front wheel
-    centre (``PartMasses.fork_kg``, which the model adds back with the attitude)."""
-    import mujoco
-
-    from .sim.geometry import _id
-
-    data = mujoco.MjData(model)
-
-    def ident(kind: mujoco.mjtObj, name: str) -> int:
-        return _id(model, kind, name)
-
-    def jid(name: str) -> int:
-        return int(model.jnt_qposadr[ident(mujoco.mjtObj.mjOBJ_JOINT, name)])
-
-    qu, ql, qc = jid("fork_upper"), jid("fork_lower"), jid("fork_coupler")
-    s1 = ident(mujoco.mjtObj.mjOBJ_SITE, "fork_lower_pin")
-    s2 = ident(mujoco.mjtObj.mjOBJ_SITE, "fork_pin_lower")
-    t = ident(mujoco.mjtObj.mjOBJ_TENDON, "fork_spring")
-    k, l0 = float(model.tendon_stiffness[t]), float(model.tendon_lengthspring[t][0])
-    lo, hi = model.jnt_range[ident(mujoco.mjtObj.mjOBJ_JOINT, "fork_upper")]
-    parts = [
-        ident(mujoco.mjtObj.mjOBJ_BODY, b) for b in ("fork_upper", "fork_lower", "fork", "steer_front", "wheel_front")
-    ]
-    lumped = sum(float(model.body_mass[b]) for b in parts[2:])
-    wheel = parts[-1]
-    g = 9.81
-
-    def residual(x: np.ndarray) -> np.ndarray:
-        data.qpos[ql], data.qpos[qc] = x
-        mujoco.mj_kinematics(model, data)
-        d = data.site_xpos[s1] - data.site_xpos[s2]
-        return np.array([d[0], d[2]])
-
-    def energy(q: float, x: np.ndarray) -> tuple[float, np.ndarray]:
-        data.qpos[qu] = q
-        for _ in range(30):
-            r = residual(x)
-            if np.max(np.abs(r)) < 1e-12:
-                break
-            jac = np.empty((2, 2))
-            for c in range(2):
-                e = np.zeros(2)
-                e[c] = 1e-7
-                jac[:, c] = (residual(x + e) - r) / 1e-7
-            x = x - np.linalg.solve(jac, r)
-        residual(x)
-        mujoco.mj_tendon(model, data)
-        spring = 0.5 * k * (float(data.ten_length[t]) - l0) ** 2
-        weight = g * sum(float(model.body_mass[b]) * float(data.xipos[b][2]) for b in parts)
-        return spring + weight - g * lumped * float(data.xpos[wheel][2]), x
-
-    grid = np.linspace(lo + 1e-3, hi - 1e-3, 121)
-    v = np.empty_like(grid)
-    start = int(np.argmin(np.abs(grid)))
-    for order in (range(start, len(grid)), range(start, -1, -1)):
-        x = np.zeros(2)
-        for i in order:
-            v[i], x = energy(float(grid[i]), x)
-    return grid, -np.gradient(v, grid)
-
-
-def part_masses(model_path: str | None = None) -> PartMasses:
-    """The part masses of a MuJoCo rover model (default: solero's own)."""
-    return _model_parts(None if model_path is None else str(model_path))[0]
-
-
-def fork_spring_torque(fork: float, model_path: str | None = None) -> float:
-    """The fork spring's generalised force on the fork angle ``fork`` (rad), N·m, with the weight of
-    the fork's links and the part of the coupler's weight that the model's lumped mass misses (at
-    the level pose), interpolated in a table computed once from the MuJoCo model's spring and
-    four-bar (positive: the front wheel is pushed down)."""
-    if not (isinstance(fork, (int, float, np.floating)) and math.isfinite(fork)):
-        raise InputError(f"fork: expected a finite fork angle (rad), got {fork!r}")
-    _, q, tau = _model_parts(None if model_path is None else str(model_path))
-    return float(np.interp(fork, q, tau))
+    def __repr__(self) -> str:
+        return f"ForkSpring({len(self.angle)} angles in [{self.angle[0]:.3f}, {self.angle[-1]:.3f}] rad)"
 
 
 # ---------------------------------------------------------------------------- model and optimiser
@@ -297,8 +228,7 @@ class TorqueOptimizer:
 
     Args:
         geometry: the rover's geometry.
-        masses: its part masses (default: :func:`part_masses` of solero's model, with the total and
-            centre of mass of ``geometry``).
+        masses: its part masses (for the simulated SOLERO: :func:`solero.sim.part_masses`).
         variant: ``"paper"`` (20 unknowns) or ``"full3d"`` (24).
         tolerance: stop when the scaled LP optimum is below this (a ratio).
         warm_start: start each solve from the last optimum.
@@ -313,8 +243,8 @@ class TorqueOptimizer:
     def __init__(
         self,
         geometry: _core.RoverGeometry,
+        masses: PartMasses,
         *,
-        masses: PartMasses | None = None,
         variant: str = "paper",
         tolerance: float = 1e-8,
         warm_start: bool = True,
@@ -325,11 +255,6 @@ class TorqueOptimizer:
             raise InputError(f"geometry: expected a solero.RoverGeometry, got {type(geometry).__name__}")
         if variant not in VARIANTS:
             raise InputError(f"variant: expected 'paper' or 'full3d', got {variant!r}")
-        if masses is None:
-            base = part_masses()
-            masses = PartMasses(
-                geometry.mass_kg, tuple(geometry.to_dict()["centre_of_mass"]), base.carrier_kg, base.fork_kg
-            )
         if not isinstance(masses, PartMasses):
             raise InputError(f"masses: expected a solero.traction.PartMasses, got {type(masses).__name__}")
         self.geometry, self.masses, self.variant = geometry, masses, variant
@@ -386,23 +311,23 @@ def quasi_static_model(
     geometry: _core.RoverGeometry,
     state: TractionState,
     *,
-    masses: PartMasses | None = None,
+    masses: PartMasses,
     variant: str = "paper",
 ) -> tuple[np.ndarray, np.ndarray]:
     """``M (15, n)`` and ``R (15,)`` of Eq. 1 at ``state`` (``n`` = 20, or 24 for ``"full3d"``)."""
-    return TorqueOptimizer(geometry, masses=masses, variant=variant).model(state)
+    return TorqueOptimizer(geometry, masses, variant=variant).model(state)
 
 
 def optimise_torques(
     geometry: _core.RoverGeometry,
     state: TractionState,
     *,
-    masses: PartMasses | None = None,
+    masses: PartMasses,
     variant: str = "paper",
 ) -> TorqueResult:
     """The slip-minimising torques (Eq. 2) at one state (a cold start; keep a
     :class:`TorqueOptimizer` to warm-start a sequence)."""
-    return TorqueOptimizer(geometry, masses=masses, variant=variant).solve(state)
+    return TorqueOptimizer(geometry, masses, variant=variant).solve(state)
 
 
 # ----------------------------------------------------------------------------------- controllers
@@ -441,6 +366,9 @@ class PredictiveController:
         torque_filter_s: time constant of a low-pass filter on the optimal torques, s (the
             optimum jumps between vertices from one cycle to the next; unfiltered, the jumps excite
             the wheels on slippery ground).
+        masses: the rover's part masses (for the simulated SOLERO: :func:`solero.sim.part_masses`).
+        fork_spring: the rover's fork spring (:func:`solero.sim.fork_spring`). Both are needed by
+            :meth:`reset`; ``Rover(terrain, controller="predictive")`` passes the simulated rover's.
 
     Attributes (after each cycle): ``last`` (the :class:`TorqueResult`), ``solve_times`` (s).
     """
@@ -459,6 +387,8 @@ class PredictiveController:
         spin_factor: float = 1.5,
         wheel_damping: float = 0.1,
         torque_filter_s: float = 0.3,
+        masses: PartMasses | None = None,
+        fork_spring: ForkSpring | None = None,
     ) -> None:
         self.kp, self.ki, self.kd = _check_gain("kp", kp), _check_gain("ki", ki), _check_gain("kd", kd)
         self.rate_hz = _check_gain("rate_hz", rate_hz, positive=True)
@@ -473,15 +403,24 @@ class PredictiveController:
         if variant not in VARIANTS:
             raise InputError(f"variant: expected 'paper' or 'full3d', got {variant!r}")
         self.variant = variant
+        if masses is not None and not isinstance(masses, PartMasses):
+            raise InputError(f"masses: expected a solero.traction.PartMasses, got {type(masses).__name__}")
+        if fork_spring is not None and not isinstance(fork_spring, ForkSpring):
+            raise InputError(f"fork_spring: expected a solero.traction.ForkSpring, got {type(fork_spring).__name__}")
+        self.masses, self.fork_spring = masses, fork_spring
         self._geometry: _core.RoverGeometry | None = None
         self.solve_times: list[float] = []
         self.flags: dict[str, int] = {}
 
     def reset(self, geometry: _core.RoverGeometry) -> None:
-        from .odometry import Odometry
-
+        if self.masses is None or self.fork_spring is None:
+            raise InputError(
+                "PredictiveController: needs the rover's masses= and fork_spring= (for the simulated SOLERO: "
+                "solero.sim.part_masses(), solero.sim.fork_spring(); Rover(terrain, controller='predictive') "
+                "passes them)"
+            )
         self._geometry = geometry
-        self._optimizer = TorqueOptimizer(geometry, variant=self.variant)
+        self._optimizer = TorqueOptimizer(geometry, self.masses, variant=self.variant)
         # Contact angles for control: a kinematic step every 4 mm (the odometry's default, 8 mm,
         # trades their latency for precision in the pose; at a 16 cm step the controller needs
         # them within a wheel's first centimetres up the face: with 8 mm it stalled there).
@@ -496,8 +435,6 @@ class PredictiveController:
         self.flags = {}
 
     def __call__(self, u: ControlInput) -> ControlOutput:
-        from .sim.control import ControlOutput
-
         if self._geometry is None:
             raise InputError("controller: call reset(geometry) before the first cycle")
         g = self._geometry
@@ -532,7 +469,7 @@ class PredictiveController:
             u.pitch,
             contact,
             in_contact=in_contact,
-            fork_spring_torque_nm=fork_spring_torque(u.fork),
+            fork_spring_torque_nm=self.fork_spring(u.fork),
         )
         if max(abs(u.roll), abs(u.pitch)) < 1.4:
             res = self._optimizer.solve(state)
@@ -604,8 +541,6 @@ class ReactiveController:
         self.corrections = np.zeros(6, int)
 
     def __call__(self, u: ControlInput) -> ControlOutput:
-        from .sim.control import ControlOutput, pi_torque
-
         if self._geometry is None:
             raise InputError("controller: call reset(geometry) before the first cycle")
         w_ref, s_front, s_rear = _core.wheel_setpoints(self._geometry, u.speed, u.curvature)
@@ -637,8 +572,9 @@ class ReactiveController:
 
 def make_controller(name: str, **kwargs: object) -> PredictiveController | ReactiveController:
     """``"predictive"`` (full 3D contact forces), ``"predictive_paper"`` (the paper's 20 unknowns),
-    ``"predictive_oracle"`` (true contact angles) or ``"reactive"``, with keyword arguments for its
-    constructor."""
+    ``"predictive_oracle"`` (true contact angles) or ``"reactive"`` (:data:`CONTROLLER_NAMES`), with
+    keyword arguments for its constructor (a predictive controller's ``masses`` and
+    ``fork_spring`` among them)."""
     if name == "predictive":
         return PredictiveController(**kwargs)  # type: ignore[arg-type]
     if name == "predictive_oracle":

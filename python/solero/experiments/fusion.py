@@ -25,6 +25,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from .. import evaluate, fusion, odometry, vision
+from ..reference import filterpy_ekf
 from ..sim import Rover, Terrain
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
 from .odometry import FULL_3D_WAYPOINTS, RUN_OUT_M
@@ -306,7 +307,7 @@ def run_all_wheel_slip(ctx: Context) -> ExperimentResult:
 def run_consistency(ctx: Context) -> ExperimentResult:
     runs = 5 if ctx.quick else 20
     params = fusion.FilterParams(rate_sigma=0.2, acceleration_sigma=0.2, gyro_bias_sigma=0.005, accel_bias_sigma=0.05)
-    mc = fusion.model_monte_carlo(params, runs=runs, duration=20.0 if ctx.quick else 30.0, seed=ctx.seed)
+    mc = filterpy_ekf.model_monte_carlo(params, runs=runs, duration=20.0 if ctx.quick else 30.0, seed=ctx.seed)
     # on the simulator: position NEES (3 dof) and odometry NIS (4 dof) of single runs
     logs = _logs([(_edge_log_parts, 0.116, ctx.seed + k) for k in range(1 if ctx.quick else 3)], ctx.workers)
     sim_nees, sim_nis = [], []
@@ -342,7 +343,7 @@ def run_consistency(ctx: Context) -> ExperimentResult:
         f"approximate): position NEES inside {100 * sim_inside:.0f}% (median {np.median(nees):.2f}, 3 dof), "
         f"odometry NIS inside {100 * nis_inside:.0f}% (median {np.median(nis):.2f}, 4 dof)",
         mc["inside"] >= 0.9,
-        "solero.fusion.model_monte_carlo (data drawn from the filter's own model); simulator: 11.6 cm block runs, "
+        "solero.reference.filterpy_ekf.model_monte_carlo (data drawn from the filter's own model); simulator: 11.6 cm block runs, "
         "seeds from the context's.",
     )
     metrics = {

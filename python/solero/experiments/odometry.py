@@ -18,9 +18,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .. import WHEEL_NAMES, odometry
 from .. import evaluate as ev
-from .. import odometry
-from ..sim import Rover, Terrain
+from ..sim import Rover, Terrain, contact_report
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
 from .parallel import parallel_map
 
@@ -234,8 +234,6 @@ def true_contact_angles(log) -> tuple[np.ndarray, np.ndarray]:
 
 def run_contact_angles(ctx: Context) -> ExperimentResult:
     """The footnote of Sect. 3: 3D-Odometry also computes the wheel-ground contact angles."""
-    from .. import WHEEL_NAMES
-
     terrains = {"block 11.6 cm": Terrain.steps([0.116], [0.6], lengths=0.5)}
     if not ctx.quick:
         terrains["hills"] = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
@@ -283,8 +281,6 @@ def random_ground_run(seed: int) -> dict:
     """One run of the random-ground family: both odometries over ``Terrain.random(seed)`` along
     :data:`RANDOM_GROUND_WAYPOINTS` (sensor-noise seed = terrain seed). Returns per method the z
     profile RMS (m) and the goal errors (%, yaw in degrees), and the run's contact report."""
-    from ..sim import contact_report
-
     log = require_sound(
         Rover(Terrain.random(seed), seed=seed).drive(RANDOM_GROUND_WAYPOINTS, speed=0.1, run_out=RUN_OUT_M),
         f"random ground seed {seed}",

@@ -23,6 +23,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from ..errors import InputError
+from ..log import SensorLog
 
 __all__ = ["WORKERS_ENV", "default_workers", "log_from_parts", "log_parts", "parallel_map"]
 
@@ -85,6 +86,4 @@ def log_parts(log) -> tuple[dict, dict]:
 
 def log_from_parts(parts: tuple[dict, dict]):
     """The :class:`~solero.SensorLog` of :func:`log_parts`."""
-    from ..log import SensorLog
-
     return SensorLog(*parts)

@@ -25,8 +25,9 @@ import mujoco
 import numpy as np
 
 from .. import WHEEL_NAMES, traction
+from ..errors import InputError
 from ..log import SensorLog
-from ..sim import Rover, Terrain
+from ..sim import Rover, Terrain, fork_spring, part_masses
 from ..sim.control import PurePursuit
 from . import (
     ClaimResult,
@@ -39,6 +40,7 @@ from . import (
     sound_run,
 )
 from .parallel import parallel_map
+from .rover import monotone_climbing
 
 FRICTIONS = (1.0, 0.8, 0.6, 0.4, 0.3)
 VALID_DISTANCE_M = 0.1  # the paper's validity rule: final positions within 0.1 m
@@ -140,9 +142,9 @@ def static_check(
         pitch,
         angle,
         in_contact=in_contact,
-        fork_spring_torque_nm=traction.fork_spring_torque(fork),
+        fork_spring_torque_nm=fork_spring()(fork),
     )
-    opt = traction.TorqueOptimizer(g, variant=variant)
+    opt = traction.TorqueOptimizer(g, part_masses(), variant=variant)
     det = opt.model_details(state)
     M, R = det["M"], det["R"]
     tan, nor, axl = det["tangent"], det["normal"], det["axle"]
@@ -198,8 +200,6 @@ def run_statics(ctx: Context) -> ExperimentResult:
 def check_surface(name: str) -> None:
     """Raises :class:`~solero.errors.InputError` unless ``name`` is a terrain :func:`surface` knows
     (without building it)."""
-    from ..errors import InputError
-
     if name in ("hills", "rocks"):
         return
     if isinstance(name, str) and name.startswith("step"):
@@ -471,8 +471,6 @@ def run_climbing(ctx: Context) -> ExperimentResult:
     """Both controllers over a ladder of blocks at each friction: the highest block each climbs
     with every lower one climbed too (a ladder that is not monotone measures something other than
     climbing, and is reported as such)."""
-    from .rover import monotone_climbing
-
     heights = (8, 12) if ctx.quick else CLIMB_HEIGHTS_CM
     frictions = (0.8,) if ctx.quick else CLIMB_FRICTIONS
     runs = [

@@ -15,6 +15,7 @@ import numpy as np
 from .. import _core
 from ..errors import FileFormatError, InputError
 from ._images import compressed_to_grey, image_to_grey
+from .geodetic import _check_geodetic
 
 WHEEL_NAMES: tuple[str, ...] = tuple(_core.WHEEL_NAMES)
 
@@ -185,8 +186,6 @@ class GnssCollector(Collector):
         c = self.cols
         if c.n == 0:
             raise self.empty("fixes")
-        from .geodetic import _check_geodetic
-
         _check_geodetic(
             c["latitude"], c["longitude"], c["altitude"], ("gnss.latitude", "gnss.longitude", "gnss.altitude")
         )

@@ -23,6 +23,7 @@ import pymap3d
 
 from .._validate import float_array
 from ..errors import InputError
+from ..log import SensorLog
 
 __all__ = ["enu_from_geodetic", "enu_from_utm", "geodetic_from_utm", "gnss_fixes"]
 
@@ -135,8 +136,6 @@ def gnss_fixes(
         InputError: no such stream, angles out of range, covariances that are not symmetric
             positive definite, unknown covariances without ``default_cov``, or a bad ``origin``.
     """
-    from ..log import SensorLog
-
     if not isinstance(log, SensorLog):
         raise InputError(f"log: expected a solero.SensorLog, got {type(log).__name__}")
     if stream not in log:

@@ -64,6 +64,7 @@ from ._collect import (
     StereoCollector,
     stamp_ns,
 )
+from .geodetic import _origin
 
 __all__ = ["MESSAGE_TYPES", "read_rosbag", "read_trajectory_bag", "write_rosbag"]
 
@@ -291,8 +292,6 @@ def read_rosbag(
     wanted = _check_topics(topics)
     mapping = _check_joint_names(joint_names)
     if enu_origin is not None:
-        from .geodetic import _origin
-
         enu_origin = list(_origin(enu_origin, "enu_origin"))
     loc, kind = _bag_location(path)
     from rosbags.highlevel import AnyReader

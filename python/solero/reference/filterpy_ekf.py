@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+from scipy.stats import chi2
 
 from .. import _core
 from ..errors import InputError
+from ..fusion import RoverFilter, _with, initial_state
 
-__all__ = ["ReferenceEKF", "simulate_model"]
+__all__ = ["ReferenceEKF", "model_monte_carlo", "simulate_model"]
 
 N = 30
 P_, V_, ATT, W, A, BG, BA, SGZ, SOX, SOZ, CP, CATT = 0, 3, 6, 9, 12, 15, 18, 21, 22, 23, 24, 27
@@ -365,8 +367,6 @@ def simulate_model(params: _core.FilterParams, seed: int, duration: float = 30.0
     make the prediction's input measures the rate (or acceleration) that drove the step ending at
     its sample, a measured half the state after it. Returns ``x0, P0, rows`` (one dict per IMU time:
     ``t``, true ``x``, ``imu``, and ``incl``/``odo`` where present)."""
-    from ..fusion import _with, initial_state
-
     rng = np.random.default_rng(seed)
     p = params.to_dict()
     x0, P0 = initial_state(params=params)
@@ -405,3 +405,46 @@ def simulate_model(params: _core.FilterParams, seed: int, duration: float = 30.0
             row["odo"] = (v, (euler_rates(att) @ w)[2] + rng.normal(0, sy))
         out.append(row)
     return x0, P0, out
+
+
+def model_monte_carlo(params: _core.FilterParams, runs: int = 20, duration: float = 30.0, seed: int = 0) -> dict:
+    """:class:`solero.fusion.RoverFilter`'s consistency on data drawn from its own model (``runs`` runs
+    of ``duration`` s, IMU 100 Hz, inclinometer 50 Hz, odometry 10 Hz; :func:`simulate_model`):
+    the NEES of position, velocity and attitude (9 dof) every 0.1 s, averaged over the runs, against
+    the two-sided 95% chi-square bounds of that average.
+
+    Returns:
+        ``t``, ``nees`` (run-averaged), ``lo``, ``hi``, ``inside`` (fraction of times within the
+        bounds), ``runs``.
+    """
+    if not (isinstance(runs, int) and runs >= 1):
+        raise InputError(f"runs: expected an integer >= 1, got {runs!r}")
+    # the model's own data: no still phases or wheels, so no motion constraints or vibration
+    params = _with(params, zero_velocity=False, nonholonomic=False, accel_noise_from_window=False)
+    series, times = [], []
+    for k in range(runs):
+        x0, P0, rows = simulate_model(params, seed + k, duration)
+        f = RoverFilter(0.0, x0, P0, params)
+        nees, ts = [], []
+        for r in rows:
+            f.update_imu(r["t"], *r["imu"])
+            if "incl" in r:
+                f.update_inclinometer(r["t"], *r["incl"])
+            if "odo" in r:
+                f.update_odometry(r["t"], *r["odo"])
+                e = f.x[:9] - r["x"][:9]
+                e[8] = (e[8] + np.pi) % (2 * np.pi) - np.pi
+                nees.append(float(e @ np.linalg.solve(f.P[:9, :9], e)))
+                ts.append(r["t"])
+        series.append(nees)
+        times = ts
+    avg = np.mean(series, axis=0)
+    lo, hi = chi2.ppf(0.025, runs * 9) / runs, chi2.ppf(0.975, runs * 9) / runs
+    return {
+        "t": np.asarray(times),
+        "nees": avg,
+        "lo": float(lo),
+        "hi": float(hi),
+        "inside": float(np.mean((avg >= lo) & (avg <= hi))),
+        "runs": runs,
+    }

@@ -12,21 +12,19 @@ from __future__ import annotations
 
 from . import render  # noqa: F401  (before mujoco: selects EGL)
 from .contact import BeyondTravel, ContactReport, contact_report
-from .control import ControlInput, Controller, ControlOutput, PurePursuit, WheelSpeedPI
-from .geometry import geometry_from_model, load_geometry
+from .control import CONTROLLER_NAMES, PurePursuit, WheelSpeedPI, controller_named
+from .geometry import fork_spring, geometry_from_model, load_geometry, part_masses
 from .model import MODEL_PATH
 from .rover import Rates, Rover, SimulationError
 from .sensors import AngleSensorNoise, EncoderModel, ImuNoise, InclinometerNoise, SensorNoise
 from .terrain import Patch, Terrain
 
 __all__ = [
+    "CONTROLLER_NAMES",
     "MODEL_PATH",
     "AngleSensorNoise",
     "BeyondTravel",
     "ContactReport",
-    "ControlInput",
-    "ControlOutput",
-    "Controller",
     "EncoderModel",
     "ImuNoise",
     "InclinometerNoise",
@@ -39,6 +37,9 @@ __all__ = [
     "Terrain",
     "WheelSpeedPI",
     "contact_report",
+    "controller_named",
+    "fork_spring",
     "geometry_from_model",
     "load_geometry",
+    "part_masses",
 ]

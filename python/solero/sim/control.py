@@ -1,10 +1,13 @@
-"""The controller interface of the simulator, a wheel-speed PI controller, and path following.
+"""The simulator's controllers: the default wheel-speed PI control, the controllers by name, and
+path following.
 
-A controller is any object with a ``rate_hz`` attribute, a ``reset(geometry)`` method and a call
-``controller(u: ControlInput) -> ControlOutput``. It sees sensor readings only (encoders, joint
-angles, inclinometer, gyro) and the motion command; it returns wheel torques (N·m, clipped by the
-simulator to the motors' limit) and the two steering angles (rad). The predictive and reactive
-controllers of the paper's Sect. 4 plug in here (``solero.traction``).
+The controller interface (:class:`~solero.control.ControlInput`,
+:class:`~solero.control.ControlOutput`, :class:`~solero.control.Controller`) lives in
+:mod:`solero.control`, which the simulator and :mod:`solero.traction` both use. The simulator
+builds a controller named in ``Rover(terrain, controller=...)`` with :func:`controller_named`,
+which gives the paper's controllers the simulated rover's part masses and fork spring
+(:func:`solero.sim.part_masses`, :func:`solero.sim.fork_spring`): the traction module never reads
+the MuJoCo model.
 
 Path following (:class:`PurePursuit`) uses the true pose: it stands for the rover's navigation, which
 is not what the paper studies, so every estimator sees the same run. Estimators never see the truth.
@@ -13,70 +16,38 @@ is not what the paper studies, so every estimator sees the same run. Estimators 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .. import _core
+from .. import _core, traction
 from .._validate import float_array
+from ..control import ControlInput, Controller, ControlOutput, pi_torque
 from ..errors import InputError
+from .geometry import fork_spring, part_masses
 
-__all__ = ["ControlInput", "ControlOutput", "Controller", "PurePursuit", "WheelSpeedPI"]
+__all__ = ["CONTROLLER_NAMES", "PurePursuit", "WheelSpeedPI", "controller_named"]
+
+#: The controllers ``Rover(terrain, controller=NAME)`` builds: the default speed control and the
+#: four of :func:`solero.traction.make_controller`.
+CONTROLLER_NAMES: tuple[str, ...] = ("speed", *traction.CONTROLLER_NAMES)
 
 
-@dataclass(frozen=True)
-class ControlInput:
-    """What a controller sees at one control cycle (body frame, SI units).
+def controller_named(name: str) -> Controller:
+    """The controller called ``name`` (:data:`CONTROLLER_NAMES`) with its default settings, for
+    the simulated SOLERO (the predictive ones with the model's part masses and fork spring).
 
-    Attributes:
-        t: time, s.
-        dt: control period, s.
-        speed: commanded speed of the rover centre O along body x, m/s.
-        curvature: commanded path curvature, 1/m (positive turns left).
-        wheel_angle: ``(6,)`` encoder readings, rad.
-        wheel_speed: ``(6,)`` wheel speeds from encoder differences, rad/s.
-        bogie: ``(2,)`` bogie angles [left, right], rad.
-        fork: fork angle, rad.
-        steering: ``(2,)`` steering angles [front, rear], rad.
-        roll, pitch: inclinometer, rad.
-        gyro: ``(3,)`` angular rate, rad/s.
-        contact_angle: ``(6,)`` the simulator's true contact angles (rad, 3D-Odometry's convention),
-            or None. Ground truth, for oracle variants of the controllers only (``solero.traction``).
+    Raises:
+        InputError: an unknown name.
     """
-
-    t: float
-    dt: float
-    speed: float
-    curvature: float
-    wheel_angle: np.ndarray
-    wheel_speed: np.ndarray
-    bogie: np.ndarray
-    fork: float
-    steering: np.ndarray
-    roll: float
-    pitch: float
-    gyro: np.ndarray
-    contact_angle: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class ControlOutput:
-    """Wheel torques ``(6,)`` (N·m) and steering angles ``(2,)`` [front, rear] (rad)."""
-
-    torque: np.ndarray
-    steering: np.ndarray
-
-
-@runtime_checkable
-class Controller(Protocol):
-    """The interface every controller of the simulator implements."""
-
-    rate_hz: float
-
-    def reset(self, geometry: _core.RoverGeometry) -> None: ...
-
-    def __call__(self, u: ControlInput) -> ControlOutput: ...
+    if name == "speed":
+        return WheelSpeedPI()
+    if name in traction.CONTROLLER_NAMES:
+        if name.startswith("predictive"):
+            return traction.make_controller(name, masses=part_masses(), fork_spring=fork_spring())
+        return traction.make_controller(name)
+    raise InputError(
+        f"controller: expected one of {', '.join(map(repr, CONTROLLER_NAMES))} or a controller object, got {name!r}"
+    )
 
 
 class WheelSpeedPI:
@@ -114,19 +85,6 @@ class WheelSpeedPI:
             w_ref - u.wheel_speed, self._integral, u.dt, self.kp, self.ki, self._geometry.max_wheel_torque_nm
         )
         return ControlOutput(torque, np.array([s_front, s_rear]))
-
-
-def pi_torque(
-    err: np.ndarray, integral: np.ndarray, dt: float, kp: float, ki: float, tau_max: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """One cycle of the per-wheel PI law: the torques ``kp e + ki integral(e)``, clipped to
-    ``±tau_max``, and the new integral (frozen on a wheel whose torque saturates in the direction
-    of its error: anti-windup)."""
-    trial = integral + err * dt
-    torque = kp * err + ki * trial
-    saturated = np.abs(torque) > tau_max
-    integral = np.where(saturated & (np.sign(err) == np.sign(torque)), integral, trial)
-    return np.clip(kp * err + ki * integral, -tau_max, tau_max), integral
 
 
 class PurePursuit:

@@ -24,10 +24,11 @@ import numpy as np
 
 from .. import WHEEL_NAMES, __version__, _core
 from .._validate import float_array
+from ..control import ControlInput, Controller, ControlOutput
 from ..errors import InputError, SoleroError
 from ..log import SensorLog
 from . import render as _render  # noqa: F401  (chooses EGL before mujoco is imported)
-from .control import ControlInput, Controller, ControlOutput, PurePursuit, WheelSpeedPI
+from .control import PurePursuit, WheelSpeedPI, controller_named
 from .geometry import geometry_from_model
 from .model import (
     BOGIE_JOINTS,
@@ -242,9 +243,11 @@ class Rover:
 
     Args:
         terrain: the ground.
-        controller: ``"speed"`` (per-wheel PI speed control, the default), ``"predictive"`` or
-            ``"reactive"`` (the paper's Sect. 4 controllers, from ``solero.traction``), or any object
-            implementing :class:`~solero.sim.control.Controller`.
+        controller: a name of :data:`~solero.sim.control.CONTROLLER_NAMES`: ``"speed"`` (per-wheel PI
+            speed control, the default), ``"predictive"``, ``"predictive_paper"``,
+            ``"predictive_oracle"`` or ``"reactive"`` (the paper's Sect. 4 controllers, from
+            ``solero.traction``, built by :func:`~solero.sim.control.controller_named`), or any
+            object implementing :class:`~solero.control.Controller`.
         stereo: render the stereo pair at ``rates.stereo_hz`` (headless, EGL on the CPU).
         seed: seed of every sensor error; the same seed gives the same log bit for bit.
         noise: the sensor error models (default :class:`~solero.sim.SensorNoise` ()).
@@ -325,23 +328,7 @@ class Rover:
 
     # ------------------------------------------------------------------------------------ set-up
     def _make_controller(self, controller: str | Controller) -> Controller:
-        if isinstance(controller, str):
-            if controller == "speed":
-                c: Controller = WheelSpeedPI()
-            elif controller in ("predictive", "predictive_paper", "predictive_oracle", "reactive"):
-                try:
-                    from .. import traction
-                except ImportError:
-                    raise InputError(
-                        f"controller: {controller!r} needs solero.traction, which this version does not have yet; use 'speed'"
-                    ) from None
-                c = traction.make_controller(controller)  # type: ignore[attr-defined]
-            else:
-                raise InputError(
-                    f"controller: expected 'speed', 'predictive', 'reactive' or a controller object, got {controller!r}"
-                )
-        else:
-            c = controller
+        c = controller_named(controller) if isinstance(controller, str) else controller
         if not isinstance(c, Controller):
             raise InputError(
                 "controller: expected an object with rate_hz, reset(geometry) and __call__(ControlInput) -> ControlOutput"
