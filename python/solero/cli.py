@@ -9,6 +9,7 @@ from pathlib import Path
 
 from . import __version__, fusion
 from ._validate import output_dir
+from .compare import DEFAULT_IGNORE, compare_reports
 from .errors import InputError, SoleroError
 from .experiments import PAPER_CLAIMS, registry
 from .io import read_rosbag, write_rosbag
@@ -31,6 +32,24 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0, help="base seed (default: %(default)s)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     sub.add_parser("experiments", help="list the registered experiments and the paper's claims")
+    c = sub.add_parser(
+        "compare",
+        help="compare two reports' metrics.json field by field (exit status 1 when any differ)",
+        description=(
+            "Compare the metrics.json of two `solero reproduce` reports field by field: numbers within "
+            "|a - b| <= atol + rtol * max(|a|, |b|), NaN equal to NaN only, strings, booleans and nulls equal, "
+            "no field on one side only. The provenance and the wall times are left out: "
+            + ", ".join(DEFAULT_IGNORE)
+            + ". Prints every differing field; exit status 0 when none differ, 1 when some do."
+        ),
+    )
+    c.add_argument("a", metavar="A", help="a report folder or its metrics.json")
+    c.add_argument("b", metavar="B", help="the other")
+    c.add_argument("--tol", type=float, default=1e-9, help="relative and absolute tolerance (default: %(default)s)")
+    c.add_argument("--rtol", type=float, help="relative tolerance (default: --tol)")
+    c.add_argument("--atol", type=float, help="absolute tolerance (default: --tol)")
+    c.add_argument("--ignore", nargs="+", default=[], metavar="PATTERN", help="more paths to leave out (* matches any)")
+    c.add_argument("--no-default-ignore", action="store_true", help="compare the provenance and wall times too")
     w = sub.add_parser("sweep", help="the Sect. 4 grid: terrain x friction x controller x seed (resumable)")
     w.add_argument("--out", default="solero-sweep", metavar="DIR", help="results folder (default: %(default)s)")
     w.add_argument("--terrains", nargs="+", default=["hills", "rocks"], help="hills, rocks, stepNN (NN cm)")
@@ -182,6 +201,24 @@ def _fuse(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    ignore = [*([] if args.no_default_ignore else DEFAULT_IGNORE), *args.ignore]
+    r = compare_reports(
+        args.a,
+        args.b,
+        rtol=args.tol if args.rtol is None else args.rtol,
+        atol=args.tol if args.atol is None else args.atol,
+        ignore=ignore,
+    )
+    for d in r.differences:
+        print(d)
+    print(
+        f"{r.compared} values compared, {len(r.differences)} field(s) differ"
+        f" ({len(r.ignored)} left out: provenance and wall times{' and --ignore' if args.ignore else ''})"
+    )
+    return 0 if r.equal else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``solero``; returns the exit status."""
     args = _parser().parse_args(argv)
@@ -216,6 +253,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command == "fuse":
             return _fuse(args)
+        if args.command == "compare":
+            return _compare(args)
         if args.command == "experiments":
             exps = registry()
             print(f"{len(exps)} registered experiment(s):")
