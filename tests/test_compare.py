@@ -30,6 +30,7 @@ BASE = {
             "metrics": {"rms_m": 0.0123456789, "runs": [{"seed": 0, "z": 1.0}, {"seed": 1, "z": float("nan")}]},
         },
         "traction_timing": {"seconds": 3.7, "metrics": {"median_us": 2204.6, "p95_us": 13478.2, "cycles": 314}},
+        "traction_slip": {"metrics": {"cells": [{"median_solve_us": 5576.8, "mean_slip": 0.01}]}},
     },
 }
 
@@ -65,6 +66,7 @@ def test_provenance_and_wall_times_are_left_out_by_default():
         "provenance/git_commit": "def",
         "experiments/odometry_full_3d/seconds": 99.0,
         "experiments/traction_timing/metrics/median_us": 1.0,
+        "experiments/traction_slip/metrics/cells/0/median_solve_us": 1.0,
         "claims/1/measured": "median 5 µs",
         "claims/1/holds": True,
     })  # fmt: skip
@@ -74,10 +76,13 @@ def test_provenance_and_wall_times_are_left_out_by_default():
         "provenance.git_commit",
         "experiments.odometry_full_3d.seconds",
         "experiments.traction_timing.metrics.median_us",
+        "experiments.traction_slip.metrics.cells[0].median_solve_us",
         "claims[S4.online].measured",
         "claims[S4.online].holds",
     }
     assert "provenance" in DEFAULT_IGNORE
+    slip = changed(**{"experiments/traction_slip/metrics/cells/0/mean_slip": 0.02})
+    assert [d.path for d in compare(BASE, slip)] == ["experiments.traction_slip.metrics.cells[0].mean_slip"]
 
 
 def test_a_difference_above_the_tolerance_is_reported_and_one_below_is_not():

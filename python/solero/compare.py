@@ -8,8 +8,8 @@ removed does not shift the others). Two numbers agree when ``|a - b| <= atol + r
 must be equal. A field on one side only is a difference.
 
 The provenance (commit, date, host, Python) and the wall times (each experiment's ``seconds``, the
-optimiser's timing in microseconds and the claim judged on it, ``S4.online``) differ from run to
-run whatever the code does: they are left out (:data:`DEFAULT_IGNORE`), and more can be left out
+optimiser's solve times in microseconds, every field ending in ``_us``, and the claim judged on
+them, ``S4.online``) differ from run to run whatever the code does: they are left out (:data:`DEFAULT_IGNORE`), and more can be left out
 by pattern (``*`` matches any run of characters, the rest literally).
 
 >>> a = {"provenance": {"git_commit": "a"}, "x": {"rms_m": 0.1, "runs": [1, 2]}}
@@ -38,8 +38,7 @@ __all__ = ["DEFAULT_IGNORE", "Comparison", "Difference", "compare", "compare_rep
 DEFAULT_IGNORE: tuple[str, ...] = (
     "provenance",
     "experiments.*.seconds",
-    "experiments.traction_timing.metrics.median_us",
-    "experiments.traction_timing.metrics.p95_us",
+    "experiments.*_us",  # the optimiser's solve times, µs (traction_timing, traction_slip's cells)
     "claims[S4.online].measured",
     "claims[S4.online].holds",
     "claims[S4.online].verdict",
