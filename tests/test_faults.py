@@ -276,6 +276,26 @@ def test_frozen_encoders_needs_a_long_freeze_while_driving(block_log):
         odometry.frozen_encoders(no_commands)
 
 
+def test_the_fusion_says_when_it_could_not_check_for_frozen_encoders(block_log):
+    """Without a ``commands`` stream (a real rover's log) a frozen encoder cannot be told from a
+    commanded stop: the result says the check did not run, instead of skipping it unseen."""
+    assert fusion.run(block_log, SENSORS).encoder_check == "checked"
+    assert fusion.run(block_log, SENSORS, skip_frozen_encoders=False).encoder_check == "off"
+    assert fusion.run(block_log, ("imu", "inclinometer")).encoder_check == "off"
+    without = SensorLog(
+        {n: {"t": block_log[n].t, **{f: block_log[n][f] for f in block_log[n]}} for n in block_log.streams
+         if n != "commands"},
+        block_log.meta,
+    )  # fmt: skip
+    res = fusion.run(without, SENSORS)
+    assert res.encoder_check == "not checked: the log has no 'commands' stream"
+    assert len(res.odometry_frozen) == 0
+    odo = odometry.run(block_log, "3d")
+    assert fusion.run(None, ("odometry",), odometry=odo).encoder_check.startswith(
+        "not checked: the log has no 'encoders'"
+    )
+
+
 def test_all_wheels_slipping_is_unseen_without_vme_and_flagged_and_corrected_with_it():
     """A slippery 14° ramp (μ 0.25) where the rover stalls with all six wheels spinning: odometry
     and odometry + IMU overestimate the distance by metres and their innovations stay as they were;

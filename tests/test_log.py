@@ -111,6 +111,19 @@ def test_user_streams_are_accepted():
         ({"bad name": {"t": [0.0], "x": [1.0]}}, "identifier"),
         ({"gps": {"t": [0.0]}}, "at least one field"),
         ({"gps": {"t": [0.0], "fix": np.array(["a"])}}, "numeric"),
+        # commands is a standard stream (issue #17): the still detector and the frozen-encoder check read it
+        (
+            {"commands": {"t": [0.0, 1.0], "speed": [0.1, 0.1]}},
+            r"commands: missing required field\(s\) \['curvature'\]",
+        ),
+        (
+            {"commands": {"t": [0.0, 1.0], "speed": [0.1, np.nan], "curvature": [0.0, 0.0]}},
+            "commands.speed: expected finite",
+        ),
+        (
+            {"commands": {"t": [0.0], "speed": [[0.1, 0.0]], "curvature": [0.0]}},
+            r"commands.speed: expected shape \(N\)",
+        ),
     ],
 )
 def test_bad_streams_name_the_field(streams, match):

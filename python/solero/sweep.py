@@ -19,6 +19,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ._io import atomic_write, open_regular
 from ._validate import output_dir
 from .errors import InputError
@@ -206,7 +208,6 @@ def _plots(results: Sequence[dict], out: Path) -> list[str]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     figures = []
     fig, ax = plt.subplots(figsize=(6, 3.8))
