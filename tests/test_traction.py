@@ -227,8 +227,10 @@ def test_bad_masses_and_settings_raise_input_error(geometry, masses):
         tr.make_controller("adaptive")
     with pytest.raises(InputError, match="fork"):
         fork_spring()(float("nan"))
-    with pytest.raises(InputError, match="angle"):
+    with pytest.raises(InputError, match="angle: expected strictly increasing"):
         tr.ForkSpring([0.1, 0.0], [1.0, 1.0])
+    with pytest.raises(InputError, match="angle: expected at least two"):
+        tr.ForkSpring([0.1], [1.0])
     with pytest.raises(InputError, match="torque"):
         tr.ForkSpring([0.0, 0.1], [1.0, float("inf")])
     with pytest.raises(InputError, match="masses"):

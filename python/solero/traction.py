@@ -174,8 +174,10 @@ class ForkSpring:
 
     def __init__(self, angle: object, torque: object) -> None:
         q = float_array(angle, "angle", (None,), copy=True)
-        if len(q) < 2 or not np.all(np.diff(q) > 0):
-            raise InputError(f"angle: expected at least two increasing fork angles, got {len(q)} values")
+        if len(q) < 2:
+            raise InputError(f"angle: expected at least two fork angles, got {len(q)}")
+        if not np.all(np.diff(q) > 0):
+            raise InputError("angle: expected strictly increasing fork angles")
         tau = float_array(torque, "torque", (len(q),), copy=True)
         q.setflags(write=False)
         tau.setflags(write=False)
