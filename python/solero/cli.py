@@ -5,10 +5,17 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from . import __version__
+from . import __version__, fusion
 from ._validate import output_dir
+from .compare import DEFAULT_IGNORE, compare_reports
 from .errors import InputError, SoleroError
+from .experiments import PAPER_CLAIMS, registry
+from .io import read_rosbag, write_rosbag
+from .log import SensorLog
+from .report import reproduce
+from .trajectory import Trajectory
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -25,6 +32,24 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0, help="base seed (default: %(default)s)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     sub.add_parser("experiments", help="list the registered experiments and the paper's claims")
+    c = sub.add_parser(
+        "compare",
+        help="compare two reports' metrics.json field by field (exit status 1 when any differ)",
+        description=(
+            "Compare the metrics.json of two `solero reproduce` reports field by field: numbers within "
+            "|a - b| <= atol + rtol * max(|a|, |b|), NaN equal to NaN only, strings, booleans and nulls equal, "
+            "no field on one side only. The provenance and the wall times are left out: "
+            + ", ".join(DEFAULT_IGNORE)
+            + ". Prints every differing field; exit status 0 when none differ, 1 when some do."
+        ),
+    )
+    c.add_argument("a", metavar="A", help="a report folder or its metrics.json")
+    c.add_argument("b", metavar="B", help="the other")
+    c.add_argument("--tol", type=float, default=1e-9, help="relative and absolute tolerance (default: %(default)s)")
+    c.add_argument("--rtol", type=float, help="relative tolerance (default: --tol)")
+    c.add_argument("--atol", type=float, help="absolute tolerance (default: --tol)")
+    c.add_argument("--ignore", nargs="+", default=[], metavar="PATTERN", help="more paths to leave out (* matches any)")
+    c.add_argument("--no-default-ignore", action="store_true", help="compare the provenance and wall times too")
     w = sub.add_parser("sweep", help="the Sect. 4 grid: terrain x friction x controller x seed (resumable)")
     w.add_argument("--out", default="solero-sweep", metavar="DIR", help="results folder (default: %(default)s)")
     w.add_argument("--terrains", nargs="+", default=["hills", "rocks"], help="hills, rocks, stepNN (NN cm)")
@@ -117,13 +142,6 @@ def _pairs(text: str | None, option: str) -> dict[str, str]:
 
 
 def _fuse(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from .fusion import run
-    from .io import read_rosbag, write_rosbag
-    from .log import SensorLog
-    from .trajectory import Trajectory
-
     sensors = tuple(s.strip() for s in args.sensors.split(",") if s.strip())
     if not sensors or any(s not in FUSE_SENSORS for s in sensors) or len(set(sensors)) != len(sensors):
         raise InputError(f"--sensors: expected distinct names from {', '.join(FUSE_SENSORS)}, got {args.sensors!r}")
@@ -157,7 +175,7 @@ def _fuse(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
         )
     fusion_sensors, kwargs = fusion_arguments(log, sensors)
-    result = run(log, sensors=fusion_sensors, **kwargs)
+    result = fusion.run(log, sensors=fusion_sensors, **kwargs)
     traj = result.trajectory
     origin_ns = 0 if args.relative_time else int(log.meta.get("rosbag", {}).get("time_origin_ns", 0))
     if fmt == "tum":
@@ -177,8 +195,28 @@ def _fuse(args: argparse.Namespace) -> int:
     dropped = log.meta.get("rosbag", {}).get("dropped", {})
     if dropped:
         print(f"note: dropped messages whose time did not increase: {dropped}")
+    if result.encoder_check.startswith("not checked"):
+        print(f"note: frozen encoders {result.encoder_check}")
     print(f"fused {len(traj)} poses over {traj.duration:.1f} s ({'+'.join(sensors)}) -> {out}")
     return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    ignore = [*([] if args.no_default_ignore else DEFAULT_IGNORE), *args.ignore]
+    r = compare_reports(
+        args.a,
+        args.b,
+        rtol=args.tol if args.rtol is None else args.rtol,
+        atol=args.tol if args.atol is None else args.atol,
+        ignore=ignore,
+    )
+    for d in r.differences:
+        print(d)
+    print(
+        f"{r.compared} values compared, {len(r.differences)} field(s) differ"
+        f" ({len(r.ignored)} left out: provenance and wall times{' and --ignore' if args.ignore else ''})"
+    )
+    return 0 if r.equal else 1
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -188,8 +226,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command in ("reproduce", "sweep"):
             output_dir(args.out, "--out", create=False)  # before any work: an existing file is not a folder
         if args.command == "reproduce":
-            from .report import reproduce
-
             m = reproduce(args.out, quick=args.quick, only=args.only, seed=args.seed, progress=not args.no_progress)
             failed = [n for n, e in m["experiments"].items() if e["status"] != "ok"]
             claims = m["claims"]
@@ -203,6 +239,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"Report: {args.out}/index.html (also report.md, metrics.json)")
             return 1 if failed else 0
         if args.command == "sweep":
+            # not at the top: the sweep loads MuJoCo and matplotlib (3 s), which `solero fuse` and
+            # `solero --version` do without (the one function-local import, tests/test_layout.py)
             from .sweep import grid, run_sweep
 
             cells = grid(args.terrains, args.frictions, args.controllers, args.seeds, args.distance)
@@ -215,9 +253,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command == "fuse":
             return _fuse(args)
+        if args.command == "compare":
+            return _compare(args)
         if args.command == "experiments":
-            from .experiments import PAPER_CLAIMS, registry
-
             exps = registry()
             print(f"{len(exps)} registered experiment(s):")
             for name, e in exps.items():
