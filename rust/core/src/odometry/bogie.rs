@@ -19,8 +19,8 @@
 //! direction of the link's translation is then not observable from one cycle. This function solves
 //! the exact equations when `|k| = |L * dbeta| >= eps` and otherwise lets the link translate along
 //! a given prior direction; readings that no rigid motion fits (a slipping wheel) are treated the
-//! same way. The odometry ([`super::integrate`]) uses the exact solution as one starting point of
-//! its joint estimate of the two wheels' ground directions, which also weighs the prior and the
+//! same way. The ground estimate ([`super::ground`]) uses the exact solution as one starting point
+//! of its joint estimate of the two wheels' ground directions, which also weighs the prior and the
 //! noise of the readings.
 
 /// The motion of a bogie over one cycle, in the link's frame (along, across).

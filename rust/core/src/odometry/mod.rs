@@ -1,14 +1,23 @@
 //! 3D-Odometry and the standard method (paper Sect. 3).
 //!
+//! - [`settings`]: which method, and its settings ([`OdometrySettings`]).
 //! - [`bogie`]: the kinematics of one bogie, from wheel encoders and the bogie angle.
 //! - [`fork`]: the front fork's four-bar, for the front wheel's motion.
+//! - [`ground`]: 3D-Odometry's estimate of the ground under each bogie's wheels.
+//! - [`three_d`]: one step of 3D-Odometry (the bogies' motions, the slip check, contact angles).
+//! - [`standard`]: one step of the standard method (planar odometry).
 //! - [`integrate`]: the two odometries, cycle by cycle ([`Odometry`]) or over a whole log.
 
 pub mod bogie;
 pub mod fork;
+mod ground;
 pub mod integrate;
+pub mod settings;
+mod standard;
+mod three_d;
 
-pub use integrate::{Method, Odometry, OdometrySettings, Reading, Step};
+pub use integrate::{Odometry, Reading, Step};
+pub use settings::{Method, OdometrySettings};
 
 use thiserror::Error;
 
@@ -32,3 +41,6 @@ pub enum OdometryError {
     #[error(transparent)]
     Geometry(#[from] crate::rover::RoverError),
 }
+
+#[cfg(test)]
+mod tests;
