@@ -10,11 +10,11 @@
 
 pub mod bogie;
 pub mod fork;
-mod ground;
+pub mod ground;
 pub mod integrate;
 pub mod settings;
-mod standard;
-mod three_d;
+pub mod standard;
+pub mod three_d;
 
 pub use integrate::{Odometry, Reading, Step};
 pub use settings::{Method, OdometrySettings};
