@@ -14,8 +14,11 @@
 //! - [`init`]: what a log says before the filter starts (static alignment, heading from a GNSS
 //!   course, the offset between two clocks).
 //! - [`monitor`]: windowed consistency tests of the innovations.
-//! - [`filter`]: the rover's filter online ([`RoverFilter`]) and over a whole log ([`filter::run`]).
+//! - [`filter`]: the rover's filter online ([`RoverFilter`]).
+//! - [`batch`]: the rover's filter over a whole log ([`batch::run`], also `filter::run`).
+//! - [`report`]: the sensors by name and code, their gates, and what an update reports.
 
+pub mod batch;
 pub mod eif30;
 pub mod filter;
 pub mod information;
@@ -23,6 +26,7 @@ pub mod init;
 pub mod monitor;
 pub mod params;
 pub mod propagate;
+pub mod report;
 pub mod sensors;
 pub mod state;
 pub mod still;

@@ -18,7 +18,7 @@
 //!   non-holonomic constraint's sigma covers skid and bumps), which a consistent filter's
 //!   innovations stay below; only their upper side says the filter is wrong.
 
-use super::filter::{Diagnostic, Sensor};
+use super::report::{Diagnostic, Sensor};
 
 /// One tested window.
 #[derive(Debug, Clone, PartialEq)]
