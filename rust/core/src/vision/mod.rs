@@ -12,8 +12,8 @@
 //! - [`track`]: matching between consecutive left images; track lengths (the paper's zone C criterion
 //!   counts the points tracked across three images).
 //! - [`motion`]: RANSAC over 3-point absolute orientations, then a two-view refinement of the motion
-//!   and the points on the stereo reprojection error `(u_left, u_right, v)` in both frames, and the
-//!   6x6 covariance of the motion from that problem.
+//!   and the points on the stereo reprojection error `(u_left, u_right, v)` in both frames
+//!   ([`refine`]), and the 6x6 covariance of the motion from that problem.
 //! - [`vme`]: the online estimator ([`StereoVme`]) that strings the stages together.
 //!
 //! Conventions: camera frames are vision frames (x right, y down, z forward). A motion is
@@ -26,6 +26,7 @@ pub mod camera;
 pub mod features;
 pub mod image;
 pub mod motion;
+pub mod refine;
 pub mod stereo;
 pub mod track;
 pub mod vme;

@@ -7,7 +7,8 @@
 //! 3. Refinement on the inliers: a two-view bundle adjustment over the motion and the points
 //!    (points in frame b), minimising `Σ |obs_b - π(X)|² + |obs_a - π(R X + t)|²` with
 //!    Levenberg-Marquardt; the points are eliminated by the Schur complement. Points that do not
-//!    fit the refined motion are dropped and the refinement repeated until the set is stable.
+//!    fit the refined motion are dropped and the refinement repeated until the set is stable
+//!    (the adjustment itself: [`super::refine`]).
 //! 4. Covariance of the motion: `σ² (Jᵀ J)⁻¹` restricted to the motion, i.e. the inverse of the
 //!    Schur complement `S = H_mm - Σ H_mp H_pp⁻¹ H_pm` at the optimum, scaled up by the a-posteriori
 //!    variance factor when the residuals show more noise than `pixel_sigma` says.
@@ -16,15 +17,11 @@
 //! `(δt, δθ)` (m², rad²), in frame a.
 
 use super::camera::StereoCamera;
+use super::refine::refine;
 use super::{check_param, VisionError};
 use crate::evaluate::align::umeyama;
-use crate::geometry::{hat, so3_exp};
-use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Vector3};
 
-type Matrix6x3 = SMatrix<f64, 6, 3>;
-type Matrix3x6 = SMatrix<f64, 3, 6>;
-/// The reduced system of the motion (`S`, right-hand side) and each point block's inverse.
-type Reduced = (Matrix6<f64>, Vector6<f64>, Vec<Matrix3<f64>>);
 /// A RANSAC hypothesis: inlier indices, cost, rotation, translation.
 type Hypothesis = (Vec<usize>, f64, Matrix3<f64>, Vector3<f64>);
 
@@ -167,12 +164,6 @@ impl SplitMix {
         ((self.next() >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n
     }
 }
-
-#[inline]
-fn residual(obs: &[f64; 3], pred: &[f64; 3]) -> Vector3<f64> {
-    Vector3::new(obs[0] - pred[0], obs[1] - pred[1], obs[2] - pred[2])
-}
-
 /// Squared Mahalanobis distances of the points under `a_from_b` = (r, t): the discrepancy
 /// `e = X_a - (R X_b + t)` of the two triangulations, weighted by `(Σ_a + R Σ_b Rᵀ)⁻¹` from the
 /// stereo error model (χ² with 3 degrees of freedom for an inlier). Points whose transfer falls
@@ -208,155 +199,6 @@ fn classify(
     }
     (inl, cost)
 }
-
-struct Refined {
-    r: Matrix3<f64>,
-    t: Vector3<f64>,
-    rss: f64,
-    schur: Matrix6<f64>,
-    /// Each point's squared residual (both frames, px²) at the optimum.
-    point_rss: Vec<f64>,
-}
-
-/// Levenberg-Marquardt on the motion and the points (in frame b); returns the motion, the residual
-/// sum of squares (px²) and the Schur complement of the motion at the optimum (unit weights).
-fn refine(
-    cam: &StereoCamera,
-    r0: Matrix3<f64>,
-    t0: Vector3<f64>,
-    xb: &[Vector3<f64>],
-    oa: &[[f64; 3]],
-    ob: &[[f64; 3]],
-    iterations: usize,
-) -> Option<Refined> {
-    let n = xb.len();
-    let mut r = r0;
-    let mut t = t0;
-    let mut x: Vec<Vector3<f64>> = xb.to_vec();
-    let cost = |r: &Matrix3<f64>, t: &Vector3<f64>, x: &[Vector3<f64>]| -> f64 {
-        let mut c = 0.0;
-        for i in 0..n {
-            let (Some(pa), Some(pb)) = (cam.project(&(r * x[i] + t)), cam.project(&x[i])) else {
-                return f64::INFINITY;
-            };
-            c += residual(&oa[i], &pa).norm_squared() + residual(&ob[i], &pb).norm_squared();
-        }
-        c
-    };
-    // Normal equations at the current estimate: H_mm, g_m, and per point H_pp, H_mp, g_p.
-    struct Blocks {
-        hmm: Matrix6<f64>,
-        gm: Vector6<f64>,
-        hpp: Vec<Matrix3<f64>>,
-        hmp: Vec<Matrix6x3>,
-        gp: Vec<Vector3<f64>>,
-    }
-    let blocks = |r: &Matrix3<f64>, t: &Vector3<f64>, x: &[Vector3<f64>]| -> Option<Blocks> {
-        let mut b = Blocks {
-            hmm: Matrix6::zeros(),
-            gm: Vector6::zeros(),
-            hpp: Vec::with_capacity(n),
-            hmp: Vec::with_capacity(n),
-            gp: Vec::with_capacity(n),
-        };
-        for i in 0..n {
-            let rx = r * x[i];
-            let y = rx + t;
-            let ra = residual(&oa[i], &cam.project(&y)?);
-            let rb = residual(&ob[i], &cam.project(&x[i])?);
-            let jy = cam.project_jacobian(&y);
-            // dY/d(δt, δθ) = [I, -[R X]x]
-            let mut dy = Matrix3x6::zeros();
-            dy.fixed_view_mut::<3, 3>(0, 0)
-                .copy_from(&Matrix3::identity());
-            dy.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-hat(&rx)));
-            let jm = jy * dy;
-            let jxa = jy * r;
-            let jxb = cam.project_jacobian(&x[i]);
-            b.hmm += jm.transpose() * jm;
-            b.gm += jm.transpose() * ra;
-            b.hpp.push(jxa.transpose() * jxa + jxb.transpose() * jxb);
-            b.hmp.push(jm.transpose() * jxa);
-            b.gp.push(jxa.transpose() * ra + jxb.transpose() * rb);
-        }
-        Some(b)
-    };
-    let schur = |b: &Blocks, lambda: f64| -> Option<Reduced> {
-        let mut s = b.hmm;
-        for k in 0..6 {
-            s[(k, k)] += lambda * b.hmm[(k, k)].max(1e-12);
-        }
-        let mut rhs = b.gm;
-        let mut inv = Vec::with_capacity(n);
-        for i in 0..n {
-            let mut hpp = b.hpp[i];
-            for k in 0..3 {
-                hpp[(k, k)] += lambda * b.hpp[i][(k, k)].max(1e-12);
-            }
-            let hi = hpp.try_inverse()?;
-            let w = b.hmp[i] * hi;
-            s -= w * b.hmp[i].transpose();
-            rhs -= w * b.gp[i];
-            inv.push(hi);
-        }
-        Some((s, rhs, inv))
-    };
-    let mut c = cost(&r, &t, &x);
-    if !c.is_finite() {
-        return None;
-    }
-    let mut lambda = 1e-4;
-    for _ in 0..iterations {
-        let b = blocks(&r, &t, &x)?;
-        let mut improved = false;
-        for _ in 0..10 {
-            let (s, rhs, inv) = schur(&b, lambda)?;
-            let Some(dm) = s.cholesky().map(|ch| ch.solve(&rhs)) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let dt = Vector3::new(dm[0], dm[1], dm[2]);
-            let dth = Vector3::new(dm[3], dm[4], dm[5]);
-            let r_new = so3_exp(&dth).to_rotation_matrix().into_inner() * r;
-            let t_new = t + dt;
-            let x_new: Vec<Vector3<f64>> = (0..n)
-                .map(|i| x[i] + inv[i] * (b.gp[i] - b.hmp[i].transpose() * dm))
-                .collect();
-            let c_new = cost(&r_new, &t_new, &x_new);
-            if c_new < c {
-                let small = c - c_new <= 1e-12 * c.max(1e-300) || dm.norm() < 1e-14;
-                r = r_new;
-                t = t_new;
-                x = x_new;
-                c = c_new;
-                lambda = (lambda * 0.1).max(1e-12);
-                improved = !small;
-                break;
-            }
-            lambda *= 10.0;
-        }
-        if !improved {
-            break;
-        }
-    }
-    let b = blocks(&r, &t, &x)?;
-    let (s, _, _) = schur(&b, 0.0)?;
-    let point_rss = (0..n)
-        .map(|i| {
-            let pa = cam.project(&(r * x[i] + t))?;
-            let pb = cam.project(&x[i])?;
-            Some(residual(&oa[i], &pa).norm_squared() + residual(&ob[i], &pb).norm_squared())
-        })
-        .collect::<Option<Vec<f64>>>()?;
-    Some(Refined {
-        r,
-        t,
-        rss: c,
-        schur: s,
-        point_rss,
-    })
-}
-
 /// The motion `a_from_b` from `obs_a[i]` and `obs_b[i]`, rows `[u_left, u_right, v]` of the same
 /// point `i` in frames a and b; robust to outlying rows.
 ///
@@ -551,7 +393,7 @@ pub fn estimate_motion(
 mod tests {
     use super::*;
     use crate::geometry::so3_log;
-    use nalgebra::UnitQuaternion;
+    use nalgebra::{UnitQuaternion, Vector6};
 
     fn cam() -> StereoCamera {
         StereoCamera::new(580.0, 580.0, 319.5, 239.5, 0.1, 640, 480).unwrap()
