@@ -3,6 +3,12 @@
 Every function validates its arrays: float64 (int64 for index pairs) of the stated shape, finite.
 Any other input raises :class:`solero.errors.InputError` (a ``ValueError``) naming the argument.
 Poses are ``(N, 7)`` rows ``x y z qw qx qy qz``; quaternions ``(w, x, y, z)``.
+
+Threads: the classes with state (``Odometry``, ``InformationFilter``, ``RoverFilter``,
+``StereoVME``, ``TorqueOptimizer``) may be shared between threads. Calls on one object serialise
+(each runs whole on the state the previous call left, in the order the threads reach it; long ones
+release the GIL meanwhile); ``RoverGeometry`` and ``FilterParams`` are immutable. Should a call
+ever fail inside solero with a panic, the object refuses further use with a ``RuntimeError``.
 """
 
 import numpy as np
@@ -212,6 +218,7 @@ def fork_front_wheel(geometry: RoverGeometry, q: float) -> F64:
 
 class Odometry:
     """3D-Odometry or the standard method fed one cycle at a time (see ``odometry_run``).
+    Thread-safe: calls from several threads serialise.
 
     Raises:
         InputError: an unknown method, a bad geometry or settings.
@@ -258,6 +265,7 @@ class Odometry:
 
 class InformationFilter:
     """The Extended Information Filter (information matrix ``Y = P^-1``, vector ``y = Y x``).
+    Thread-safe: calls from several threads serialise.
 
     Raises:
         InputError: a covariance that is not symmetric positive definite, or mismatched shapes.
@@ -335,7 +343,8 @@ class RoverFilter:
 
     Every update predicts to its time first; a time before the filter's is an ``InputError``, a
     covariance the filter's own arithmetic breaks a ``NumericalError``. Updates return
-    ``innovation``, ``nis`` and ``accepted``.
+    ``innovation``, ``nis`` and ``accepted``. Thread-safe: calls from several threads serialise
+    (``fusion_run`` starts from a copy of the filter taken at its start).
     """
 
     def __init__(self, t0: float, x0: F64, P0: F64, params: FilterParams | None = None) -> None: ...
@@ -413,7 +422,9 @@ def fusion_run(
     by time in Rust, recording every ``output_every``-th distinct time; motion commands ``cmd``
     ``(K, 2)`` (speed m/s, yaw rate rad/s) at ``cmd_t`` veto the still detector. Returns the states,
     the diagnostics (``diag_*``), ``still`` ``(K, 2)``, ``skipped_before_t0`` and the NIS monitor's
-    windows (``monitor_*``); see :func:`solero.fusion.run`.
+    windows (``monitor_*``); see :func:`solero.fusion.run`. It runs on a copy of ``filter``
+    taken at the start, with the GIL released: ``filter`` itself is unchanged and free for other
+    threads meanwhile.
 
     Raises:
         InputError: bad shapes, non-finite values, measurements before the filter's time with
@@ -500,6 +511,8 @@ def stereo_match(
 
 class StereoVME:
     """The online stereo VME over rectified pairs (``cam_prev_from_cam_curr`` motions).
+    Thread-safe: calls from several threads serialise (each pair against the pair processed
+    before it, so the times must still increase in the order the calls run).
 
     Raises:
         InputError: a bad camera or settings.
@@ -535,6 +548,7 @@ class TorqueOptimizer:
     those minimising ``max_i |T_i| / N_i``, by a Dinkelbach-type iteration of LPs (clarabel),
     warm-started between calls, with a second LP that picks the least total traction among the
     optimal sets (``refine``). Use ``solero.traction.TorqueOptimizer`` for the dataclass API.
+    Thread-safe: calls from several threads serialise (a solve warm-starts from the one before).
 
     Raises:
         InputError: an unknown variant, bad masses (negative, non-finite, parts heavier than the

@@ -55,6 +55,15 @@ pub fn numerical_error(py: Python<'_>, message: String) -> PyErr {
     )
 }
 
+/// `RuntimeError`: an object whose lock a panic in an earlier call poisoned (a bug; its state is
+/// unknown, so it is refused rather than used).
+pub fn poisoned_error(_py: Python<'_>, class: &str) -> PyErr {
+    PyRuntimeError::new_err(format!(
+        "{class}: an earlier call on this object failed inside solero (a panic) and left its state \
+         unknown; create a new {class}"
+    ))
+}
+
 /// Maps any core error onto `InputError`: every failure of the evaluation and geometry code is about
 /// the data it was given.
 pub trait IntoPyResult<T> {

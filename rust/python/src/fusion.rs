@@ -3,6 +3,7 @@
 
 use crate::arrays::{dmatrix, dmatrix_to_py, dvector, rows, vector, vector_to_py};
 use crate::errors::{input_error, numerical_error, IntoPyResult};
+use crate::locked::Locked;
 use nalgebra::{DMatrix, DVector};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
@@ -32,9 +33,12 @@ impl MeasurementModel for Evaluated {
 }
 
 /// The Extended Information Filter: information matrix `Y = P^-1`, information vector `y = Y x`.
-#[pyclass(module = "solero._core", name = "InformationFilter")]
+/// Thread-safe: calls on one object from several threads serialise.
+#[pyclass(module = "solero._core", name = "InformationFilter", frozen)]
 pub struct PyInformationFilter {
-    inner: InformationFilter,
+    inner: Locked<InformationFilter>,
+    /// The state's dimension (fixed).
+    n: usize,
 }
 
 #[pymethods]
@@ -43,52 +47,61 @@ impl PyInformationFilter {
     fn new(py: Python<'_>, x0: &Bound<'_, PyAny>, p0: &Bound<'_, PyAny>) -> PyResult<Self> {
         let x = dvector(x0, "x0", None)?;
         let p = dmatrix(p0, "p0", Some(x.len()), Some(x.len()))?;
+        let n = x.len();
+        let inner = InformationFilter::new(x, &p).or_fusion_error(py)?;
         Ok(PyInformationFilter {
-            inner: InformationFilter::new(x, &p).or_fusion_error(py)?,
+            inner: Locked::new("InformationFilter", inner),
+            n,
         })
     }
 
     /// The mean `(n,)`.
     #[getter]
-    fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        mean_to_py(py, &self.inner)
+    fn x<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = self.inner.with(py, |f| f.x().clone())?;
+        Ok(vector_to_py(py, x.iter().copied().collect()))
     }
 
     /// The covariance `(n, n)`.
     #[getter]
     #[allow(non_snake_case)]
     fn P<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        covariance_to_py(py, &self.inner)
+        let p = self.inner.with(py, |f| f.covariance())?;
+        Ok(dmatrix_to_py(py, &p.or_fusion_error(py)?))
     }
 
     /// The information matrix `(n, n)`.
     #[getter]
     #[allow(non_snake_case)]
-    fn Y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        dmatrix_to_py(py, self.inner.information())
+    fn Y<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let y = self.inner.with(py, |f| f.information().clone())?;
+        Ok(dmatrix_to_py(py, &y))
     }
 
     /// The information vector `(n,)`.
     #[getter]
-    fn y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        information_vector_to_py(py, &self.inner)
+    fn y<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let y = self.inner.with(py, |f| f.information_vector())?;
+        Ok(vector_to_py(py, y.iter().copied().collect()))
     }
 
     /// Prediction to `x_pred` `(n,)` with Jacobian `F` `(n, n)` and process noise `Q` `(n, n)`.
     #[pyo3(signature = (x_pred, F, Q))]
     #[allow(non_snake_case)]
     fn predict(
-        &mut self,
+        &self,
         py: Python<'_>,
         x_pred: &Bound<'_, PyAny>,
         F: &Bound<'_, PyAny>,
         Q: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let n = self.inner.x().len();
+        let n = self.n;
         let xp = dvector(x_pred, "x_pred", Some(n))?;
         let f = dmatrix(F, "F", Some(n), Some(n))?;
         let q = dmatrix(Q, "Q", Some(n), Some(n))?;
-        self.inner.predict(xp, &f, &q).or_fusion_error(py)
+        self.inner
+            .with(py, |filter| filter.predict(xp, &f, &q))?
+            .or_fusion_error(py)
     }
 
     /// The generic update: measurement `z` `(m,)`, the model evaluated at the current mean (`hx`
@@ -97,7 +110,7 @@ impl PyInformationFilter {
     #[pyo3(signature = (z, hx, H, R, gate=None))]
     #[allow(non_snake_case)]
     fn update<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         z: &Bound<'py, PyAny>,
         hx: &Bound<'py, PyAny>,
@@ -105,29 +118,14 @@ impl PyInformationFilter {
         R: &Bound<'py, PyAny>,
         gate: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (zz, model) = evaluated(z, hx, H, R, self.inner.x().len())?;
+        let (zz, model) = evaluated(z, hx, H, R, self.n)?;
         check_gate(py, gate)?;
-        let rep = self.inner.update(&model, &zz, gate).or_fusion_error(py)?;
+        let rep = self
+            .inner
+            .with(py, |f| f.update(&model, &zz, gate))?
+            .or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
-}
-
-fn mean_to_py<'py>(py: Python<'py>, f: &InformationFilter) -> Bound<'py, PyArray1<f64>> {
-    vector_to_py(py, f.x().iter().copied().collect())
-}
-
-fn covariance_to_py<'py>(
-    py: Python<'py>,
-    f: &InformationFilter,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    Ok(dmatrix_to_py(py, &f.covariance().or_fusion_error(py)?))
-}
-
-fn information_vector_to_py<'py>(
-    py: Python<'py>,
-    f: &InformationFilter,
-) -> Bound<'py, PyArray1<f64>> {
-    vector_to_py(py, f.information_vector().iter().copied().collect())
 }
 
 /// The generic update's arguments: `z`, and the model the caller evaluated at the mean.
@@ -311,8 +309,8 @@ struct Quat4 {
 }
 
 /// The filter's process model, sensor noise, motion constraints and gates; every keyword optional
-/// (defaults documented in `solero.fusion`).
-#[pyclass(module = "solero._core", name = "FilterParams", from_py_object)]
+/// (defaults documented in `solero.fusion`). Immutable, so shared freely between threads.
+#[pyclass(module = "solero._core", name = "FilterParams", from_py_object, frozen)]
 #[derive(Clone)]
 pub struct PyFilterParams {
     model: ModelParams,
@@ -512,9 +510,11 @@ fn finite(py: Python<'_>, v: f64, name: &str) -> PyResult<f64> {
 }
 
 /// The rover's EIF online: predict to a time, one update per sensor, and the generic update.
-#[pyclass(module = "solero._core", name = "RoverFilter")]
+/// Thread-safe: calls on one object from several threads serialise (each update applies whole, in
+/// the order the threads take the filter; `fusion_run` starts from a copy taken at its start).
+#[pyclass(module = "solero._core", name = "RoverFilter", frozen)]
 pub struct PyRoverFilter {
-    inner: RoverFilter,
+    inner: Locked<RoverFilter>,
 }
 
 #[pymethods]
@@ -542,33 +542,40 @@ impl PyRoverFilter {
         )
         // the core names the covariance p0; the Python argument is P0
         .map_err(|e| input_error(py, e.to_string().replacen("p0:", "P0:", 1)))?;
-        Ok(PyRoverFilter { inner })
+        Ok(PyRoverFilter {
+            inner: Locked::new("RoverFilter", inner),
+        })
     }
 
     /// The filter's time, s.
     #[getter]
-    fn t(&self) -> f64 {
-        self.inner.time()
+    fn t(&self, py: Python<'_>) -> PyResult<f64> {
+        self.inner.with(py, |f| f.time())
     }
 
     /// The mean `(30,)`.
     #[getter]
-    fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_py(py, self.inner.x().iter().copied().collect())
+    fn x<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = self.inner.with(py, |f| f.x().clone())?;
+        Ok(vector_to_py(py, x.iter().copied().collect()))
     }
 
     /// The covariance `(30, 30)`.
     #[getter]
     #[allow(non_snake_case)]
-    fn P<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        dmatrix_to_py(py, &self.inner.filter().covariance())
+    fn P<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let p = self.inner.with(py, |f| f.filter().covariance())?;
+        Ok(dmatrix_to_py(py, &p))
     }
 
     /// The information matrix `(30, 30)`.
     #[getter]
     #[allow(non_snake_case)]
     fn Y<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let y = self.inner.filter().information().or_fusion_error(py)?;
+        let y = self
+            .inner
+            .with(py, |f| f.filter().information())?
+            .or_fusion_error(py)?;
         Ok(dmatrix_to_py(py, &y))
     }
 
@@ -577,21 +584,22 @@ impl PyRoverFilter {
     fn y<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let y = self
             .inner
-            .filter()
-            .information_vector()
+            .with(py, |f| f.filter().information_vector())?
             .or_fusion_error(py)?;
         Ok(vector_to_py(py, y.iter().copied().collect()))
     }
 
     /// The time of the image whose pose the clone holds (None before the first image).
     #[getter]
-    fn clone_time(&self) -> Option<f64> {
-        self.inner.clone_time()
+    fn clone_time(&self, py: Python<'_>) -> PyResult<Option<f64>> {
+        self.inner.with(py, |f| f.clone_time())
     }
 
     /// Predicts to time `t` (no-op at the filter's time; an error before it).
-    fn predict_to(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
-        self.inner.predict_to(t).or_fusion_error(py)
+    fn predict_to(&self, py: Python<'_>, t: f64) -> PyResult<()> {
+        self.inner
+            .with(py, |f| f.predict_to(t))?
+            .or_fusion_error(py)
     }
 
     /// IMU sample: `gyro` `(3,)` rad/s and `accel` `(3,)` m/s² in the IMU's frame. Returns a dict:
@@ -599,65 +607,71 @@ impl PyRoverFilter {
     /// `still` (the detector's decision) and `constraints` ({name: report} of the motion
     /// constraints applied).
     fn update_imu<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         gyro: &Bound<'py, PyAny>,
         accel: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (g, a) = (arr3(gyro, "gyro")?, arr3(accel, "accel")?);
+        let t = finite(py, t, "t")?;
         let rep = self
             .inner
-            .update_imu(finite(py, t, "t")?, g, a)
+            .with(py, |f| f.update_imu(t, g, a))?
             .or_fusion_error(py)?;
         imu_report_to_py(py, &rep)
     }
 
     /// The still intervals `(K, 2)` (start, end; s) the detector has found so far.
-    fn still_intervals<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        intervals_to_py(py, &self.inner.still_intervals())
+    fn still_intervals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let intervals = self.inner.with(py, |f| f.still_intervals())?;
+        Ok(intervals_to_py(py, &intervals))
     }
 
     /// Inclinometer: roll and pitch, rad.
     fn update_inclinometer<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         roll: f64,
         pitch: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let (roll, pitch) = (finite(py, roll, "roll")?, finite(py, pitch, "pitch")?);
         let rep = self
             .inner
-            .update_inclinometer(t, finite(py, roll, "roll")?, finite(py, pitch, "pitch")?)
+            .with(py, |f| f.update_inclinometer(t, roll, pitch))?
             .or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 
     /// 3D-Odometry over one cycle: `velocity` `(3,)` of O in the body frame (m/s), `yaw_rate` (rad/s).
     fn update_odometry<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         velocity: &Bound<'py, PyAny>,
         yaw_rate: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let v = arr3(velocity, "velocity")?;
+        let yaw_rate = finite(py, yaw_rate, "yaw_rate")?;
         let rep = self
             .inner
-            .update_odometry(t, v, finite(py, yaw_rate, "yaw_rate")?)
+            .with(py, |f| f.update_odometry(t, v, yaw_rate))?
             .or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 
     /// Marks a camera image at `t`: the next VME motion starts from the pose at `t`.
-    fn mark_image(&mut self, py: Python<'_>, t: f64) -> PyResult<()> {
-        self.inner.mark_image(t).or_fusion_error(py)
+    fn mark_image(&self, py: Python<'_>, t: f64) -> PyResult<()> {
+        self.inner
+            .with(py, |f| f.mark_image(t))?
+            .or_fusion_error(py)
     }
 
     /// VME motion `body_prev_from_body_curr` from image `t0` to `t1`: `translation` `(3,)` m,
     /// `rotation` `(3,)` rotation vector, `cov` `(6, 6)`; gated by `gate_vme`.
     fn update_vme<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t0: f64,
         t1: f64,
@@ -672,14 +686,14 @@ impl PyRoverFilter {
         let c = dmatrix(cov, "cov", Some(6), Some(6))?;
         let rep = self
             .inner
-            .update_vme(t0, t1, tr, rot, &c)
+            .with(py, |f| f.update_vme(t0, t1, tr, rot, &c))?
             .or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 
     /// A position fix `(3,)` (world, m) with covariance `(3, 3)`.
     fn update_position<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         position: &Bound<'py, PyAny>,
@@ -687,7 +701,10 @@ impl PyRoverFilter {
     ) -> PyResult<Bound<'py, PyDict>> {
         let p = arr3(position, "position")?;
         let c = dmatrix(cov, "cov", Some(3), Some(3))?;
-        let rep = self.inner.update_position(t, p, &c).or_fusion_error(py)?;
+        let rep = self
+            .inner
+            .with(py, |f| f.update_position(t, p, &c))?
+            .or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 
@@ -696,7 +713,7 @@ impl PyRoverFilter {
     #[pyo3(signature = (t, z, hx, H, R, gate=None))]
     #[allow(non_snake_case, clippy::too_many_arguments)]
     fn update<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         z: &Bound<'py, PyAny>,
@@ -707,19 +724,23 @@ impl PyRoverFilter {
     ) -> PyResult<Bound<'py, PyDict>> {
         let (zz, model) = evaluated(z, hx, H, R, idx::N)?;
         check_gate(py, gate)?;
-        if t != self.inner.time() {
-            return Err(input_error(
+        // the time check and the update under one lock: no other update comes between them
+        let rep = self.inner.with(py, |f| {
+            if t == f.time() {
+                Ok(f.update_generic(t, &model, &zz, gate))
+            } else {
+                Err(f.time())
+            }
+        })?;
+        let rep = rep.map_err(|current| {
+            input_error(
                 py,
                 format!(
-                    "t: the generic update is evaluated at the filter's time {}; call predict_to({t}) first and evaluate hx and H there",
-                    self.inner.time()
+                    "t: the generic update is evaluated at the filter's time {current}; call predict_to({t}) first and evaluate hx and H there"
                 ),
-            ));
-        }
-        let rep = self
-            .inner
-            .update_generic(t, &model, &zz, gate)
-            .or_fusion_error(py)?;
+            )
+        })?;
+        let rep = rep.or_fusion_error(py)?;
         report_to_py(py, &rep)
     }
 }
@@ -885,7 +906,8 @@ pub fn fusion_run<'py>(
             cov: Box::new(DMatrix::from_row_slice(3, 3, &pos_cov[k])),
         });
     }
-    let start = filter.inner.clone();
+    // a copy of the filter as it is now: the run does not hold the filter's lock
+    let start = filter.inner.with(py, |f| f.clone())?;
     let options = RunOptions {
         output_every,
         skip_before_t0,

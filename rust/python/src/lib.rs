@@ -2,6 +2,8 @@
 //!
 //! One small file per core module: convert and validate the arguments (`arrays`), call the core,
 //! convert back; core errors become Python exceptions in one place (`errors`). No algorithm lives here.
+//! The classes with state keep it in a mutex (`locked`): one object used from several threads
+//! serialises its calls.
 
 mod arrays;
 mod errors;
@@ -9,6 +11,7 @@ mod evaluate;
 mod fusion;
 mod fusion_init;
 mod geometry;
+mod locked;
 mod odometry;
 mod rover;
 mod traction;

@@ -2,6 +2,7 @@
 
 use crate::arrays::{poses as read_poses, poses_to_py, rows, rows_to_py, vector, vector_to_py};
 use crate::errors::{input_error, IntoPyResult};
+use crate::locked::Locked;
 use crate::rover::PyRoverGeometry;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
@@ -199,10 +200,11 @@ pub fn fork_front_wheel<'py>(
     Ok(vector_to_py(py, vec![w.x, w.y, w.z]))
 }
 
-/// 3D-Odometry (or the standard method) fed one cycle at a time.
-#[pyclass(module = "solero._core", name = "Odometry")]
+/// 3D-Odometry (or the standard method) fed one cycle at a time. Thread-safe: calls on one object
+/// from several threads serialise (each cycle integrates on the state the one before left).
+#[pyclass(module = "solero._core", name = "Odometry", frozen)]
 pub struct PyOdometry {
-    inner: Odometry,
+    inner: Locked<Odometry>,
 }
 
 #[pymethods]
@@ -242,14 +244,16 @@ impl PyOdometry {
         )?;
         let inner =
             Odometry::new(geometry.inner.clone(), s, initial(initial_pose)?).or_input_error(py)?;
-        Ok(PyOdometry { inner })
+        Ok(PyOdometry {
+            inner: Locked::new("Odometry", inner),
+        })
     }
 
     /// Takes one cycle; returns a dict with `pose (7,)`, `displacement (3,)`, `yaw_change`,
     /// `contact_angle (6,)`, `contact_updated (6,)`.
     #[allow(clippy::too_many_arguments)]
     fn update<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         wheel_angle: [f64; 6],
@@ -259,17 +263,18 @@ impl PyOdometry {
         roll: f64,
         pitch: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let reading = Reading {
+            t,
+            wheel_angle,
+            bogie,
+            fork,
+            steering,
+            roll,
+            pitch,
+        };
         let step = self
             .inner
-            .update(&Reading {
-                t,
-                wheel_angle,
-                bogie,
-                fork,
-                steering,
-                roll,
-                pitch,
-            })
+            .with(py, |o| o.update(&reading))?
             .or_input_error(py)?;
         let d = PyDict::new(py);
         let row = solero_core::geometry::pose_to_row(&step.pose);
@@ -289,16 +294,18 @@ impl PyOdometry {
 
     /// The current pose `(7,)`: `x y z qw qx qy qz`.
     #[getter]
-    fn pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_py(
+    fn pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let pose = self.inner.with(py, |o| o.pose())?;
+        Ok(vector_to_py(
             py,
-            solero_core::geometry::pose_to_row(&self.inner.pose()).to_vec(),
-        )
+            solero_core::geometry::pose_to_row(&pose).to_vec(),
+        ))
     }
 
     /// The current contact angles `(6,)`, rad.
     #[getter]
-    fn contact_angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_py(py, self.inner.contact_angles().to_vec())
+    fn contact_angles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let angles = self.inner.with(py, |o| o.contact_angles())?;
+        Ok(vector_to_py(py, angles.to_vec()))
     }
 }

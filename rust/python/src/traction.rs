@@ -2,6 +2,7 @@
 
 use crate::arrays::{dmatrix_to_py, vector_to_py};
 use crate::errors::{input_error, IntoPyResult};
+use crate::locked::Locked;
 use crate::rover::PyRoverGeometry;
 use nalgebra::Vector3;
 use pyo3::prelude::*;
@@ -73,10 +74,11 @@ fn state(
 }
 
 /// The slip-minimising torque optimiser of the paper's Sect. 4 (Eq. 1-2), warm-started between
-/// calls.
-#[pyclass(module = "solero._core", name = "TorqueOptimizer")]
+/// calls. Thread-safe: calls on one object from several threads serialise (each solve warm-starts
+/// from the solve before it, whichever thread made it).
+#[pyclass(module = "solero._core", name = "TorqueOptimizer", frozen)]
 pub struct PyTorqueOptimizer {
-    inner: TorqueOptimiser,
+    inner: Locked<TorqueOptimiser>,
 }
 
 #[pymethods]
@@ -122,7 +124,10 @@ impl PyTorqueOptimizer {
             refine,
         };
         Ok(PyTorqueOptimizer {
-            inner: TorqueOptimiser::new(g, masses, settings).or_input_error(py)?,
+            inner: Locked::new(
+                "TorqueOptimizer",
+                TorqueOptimiser::new(g, masses, settings).or_input_error(py)?,
+            ),
         })
     }
 
@@ -152,7 +157,7 @@ impl PyTorqueOptimizer {
             in_contact,
             fork_spring_torque_nm,
         )?;
-        let m = self.inner.model(&s).or_input_error(py)?;
+        let m = self.inner.with(py, |o| o.model(&s))?.or_input_error(py)?;
         let d = PyDict::new(py);
         d.set_item("M", dmatrix_to_py(py, &m.m))?;
         d.set_item("R", vector_to_py(py, m.r.iter().copied().collect()))?;
@@ -180,7 +185,7 @@ impl PyTorqueOptimizer {
     #[pyo3(signature = (*, bogie, fork, steering, roll, pitch, contact_angle, in_contact=None, fork_spring_torque_nm=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn solve<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         bogie: Vec<f64>,
         fork: f64,
@@ -202,8 +207,10 @@ impl PyTorqueOptimizer {
             in_contact,
             fork_spring_torque_nm,
         )?;
-        let inner = &mut self.inner;
-        let sol = py.detach(|| inner.solve(&s)).or_input_error(py)?;
+        let sol = self
+            .inner
+            .detached(py, |o| o.solve(&s))?
+            .or_input_error(py)?;
         let d = PyDict::new(py);
         d.set_item("torques", vector_to_py(py, sol.torques.to_vec()))?;
         d.set_item("traction", vector_to_py(py, sol.traction.to_vec()))?;
@@ -220,13 +227,13 @@ impl PyTorqueOptimizer {
     }
 
     /// Forgets the warm start.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(&self, py: Python<'_>) -> PyResult<()> {
+        self.inner.with(py, |o| o.reset())
     }
 
     /// `"paper"` or `"full3d"`.
     #[getter]
-    fn variant(&self) -> &'static str {
-        self.inner.settings().variant.name()
+    fn variant(&self, py: Python<'_>) -> PyResult<&'static str> {
+        self.inner.with(py, |o| o.settings().variant.name())
     }
 }

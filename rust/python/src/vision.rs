@@ -4,6 +4,7 @@
 
 use crate::arrays::{dmatrix_to_py, image_u8, matrices_to_py, rows, rows_to_py, vector_to_py};
 use crate::errors::{input_error, IntoPyResult};
+use crate::locked::Locked;
 use nalgebra::{DMatrix, Matrix3};
 use numpy::{IntoPyArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -189,10 +190,11 @@ fn pair<'a>(
     Ok((view(left, "left")?, view(right, "right")?))
 }
 
-/// The online stereo VME (see `solero.vision.StereoVME`).
-#[pyclass(module = "solero._core", name = "StereoVME")]
+/// The online stereo VME (see `solero.vision.StereoVME`). Thread-safe: calls on one object from
+/// several threads serialise (each pair is processed whole, against the pair processed before it).
+#[pyclass(module = "solero._core", name = "StereoVME", frozen)]
 pub struct PyStereoVme {
-    inner: StereoVme,
+    inner: Locked<StereoVme>,
 }
 
 #[pymethods]
@@ -214,13 +216,13 @@ impl PyStereoVme {
         let cam = camera(py, fx, fy, cx, cy, baseline_m, width, height)?;
         let p = params_from(py, params)?;
         Ok(PyStereoVme {
-            inner: StereoVme::new(cam, p).or_input_error(py)?,
+            inner: Locked::new("StereoVME", StereoVme::new(cam, p).or_input_error(py)?),
         })
     }
 
     /// One rectified pair at time `t` (s); returns the estimate as a dict.
     fn process<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         t: f64,
         left: &Bound<'py, PyAny>,
@@ -229,16 +231,16 @@ impl PyStereoVme {
         let l = image_u8(left, "left")?;
         let r = image_u8(right, "right")?;
         let (li, ri) = pair(py, &l, &r)?;
-        let inner = &mut self.inner;
-        let e = py
-            .detach(|| inner.process(t, &li, &ri))
+        let e = self
+            .inner
+            .detached(py, |vme| vme.process(t, &li, &ri))?
             .or_input_error(py)?;
         estimate_to_dict(py, &e)
     }
 
     /// Forgets the previous frame.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(&self, py: Python<'_>) -> PyResult<()> {
+        self.inner.with(py, |vme| vme.reset())
     }
 }
 
