@@ -20,7 +20,7 @@ from solero import _core, vision
 from solero import fusion as F
 from solero import traction as tr
 from solero.errors import InputError
-from solero.sim import load_geometry
+from solero.sim import fork_spring, load_geometry, part_masses
 
 THREADS = 8
 
@@ -106,7 +106,7 @@ def states(n: int) -> list[tr.TractionState]:
             roll=float(rng.uniform(-0.15, 0.15)),
             pitch=float(rng.uniform(-0.2, 0.2)),
             contact_angle=rng.uniform(-0.3, 0.3, 6),
-            fork_spring_torque_nm=tr.fork_spring_torque(0.0),
+            fork_spring_torque_nm=fork_spring()(0.0),
         )
         for _ in range(n)
     ]
@@ -118,12 +118,12 @@ def solution(r: tr.TorqueResult) -> tuple:
 
 def test_one_torque_optimizer_from_eight_threads_gives_the_serial_solutions(geometry):
     todo = states(12)
-    cold = tr.TorqueOptimizer(geometry, warm_start=False)
+    cold = tr.TorqueOptimizer(geometry, part_masses(), warm_start=False)
     serial = [solution(cold.solve(s)) for s in todo]
     assert [solution(cold.solve(s)) for s in reversed(todo)] == serial[::-1], "cold solves depend on history"
     assert sum(s[0] for s in serial) >= 10
 
-    shared = tr.TorqueOptimizer(geometry, warm_start=False)
+    shared = tr.TorqueOptimizer(geometry, part_masses(), warm_start=False)
     results = run_threads(lambda thread, k: solution(shared.solve(todo[(k + thread) % len(todo)])), 12)
     expected = [serial[(k + thread) % len(todo)] for thread in range(THREADS) for k in range(12)]
     assert results == expected
@@ -131,9 +131,9 @@ def test_one_torque_optimizer_from_eight_threads_gives_the_serial_solutions(geom
 
 def test_a_warm_started_torque_optimizer_shared_by_threads_keeps_every_optimum(geometry):
     todo = states(12)
-    cold = tr.TorqueOptimizer(geometry, warm_start=False)
+    cold = tr.TorqueOptimizer(geometry, part_masses(), warm_start=False)
     optima = [cold.solve(s) for s in todo]
-    warm = tr.TorqueOptimizer(geometry)  # each solve warm-starts from whichever solve came before
+    warm = tr.TorqueOptimizer(geometry, part_masses())  # each solve warm-starts from whichever solve came before
 
     def call(thread: int, k: int):
         i = (3 * thread + k) % len(todo)
