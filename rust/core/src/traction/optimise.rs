@@ -15,8 +15,10 @@
 //! `F` is decreasing and `F(rho*) = 0`; from any `rho_0`, `rho_{j+1} = max_k |T_k| / N_k` at the
 //! LP's minimiser, and `rho_j` falls to `rho*` superlinearly (the scaling by `N^(j)` is what makes
 //! it superlinear; without it the convergence is linear). The iteration stops when `|F(rho_j)|`
-//! is below `tolerance`. Each LP is
-//! solved with clarabel. The previous cycle's optimum is the next cycle's `rho_0` (warm start):
+//! is below `tolerance`. Each LP
+//! (built in [`super::problem`]) is solved by the dense simplex of [`super::lp`], warm-started
+//! from the previous LP's optimal basis, with clarabel as the fallback when the simplex reports
+//! anything but an optimum or its point fails a residual check. The previous cycle's optimum is the next cycle's `rho_0` (warm start):
 //! when the state changes little, two LPs suffice.
 //!
 //! The optimum is degenerate: only the worst wheel is pinned at `rho*`, and the LP's vertex
@@ -29,14 +31,15 @@
 //! a free squeeze (MODELLING.md). `N_cap` bounds the LP (a wheel carrying more than `N_cap` is not
 //! a state of this rover).
 
+use super::lp::{DenseLp, LpSolver, LpStatus};
 use super::model::{model_for_valid_rover, PartMasses, QuasiStaticModel, TractionState, Variant};
+use super::problem::{Lp, LpOutcome};
 use super::TractionError;
 use crate::rover::{RoverGeometry, N_WHEELS, WHEEL_NAMES};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use nalgebra::{DMatrix, DVector};
 use std::time::Instant;
 
 /// Settings of the optimiser. `tolerance` is on the scaled LP's optimum `z`, which has the
@@ -151,25 +154,6 @@ impl TorqueSolution {
     }
 }
 
-/// A clarabel solver kept between LPs of the same size: only `A` and `b` change, so the set-up
-/// (allocation, symbolic factorisation) is paid once.
-#[derive(Default)]
-struct SolverCache {
-    solver: Option<(usize, usize, DefaultSolver<f64>)>,
-}
-
-impl Clone for SolverCache {
-    fn clone(&self) -> Self {
-        SolverCache::default()
-    }
-}
-
-impl std::fmt::Debug for SolverCache {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "SolverCache({})", self.solver.is_some())
-    }
-}
-
 /// The optimiser: geometry, masses and settings, and the last optimum for the warm start.
 #[derive(Debug, Clone)]
 pub struct TorqueOptimiser {
@@ -182,254 +166,94 @@ pub struct TorqueOptimiser {
     refine_cache: SolverCache,
 }
 
-/// The LPs of the iteration, in the null space of the equilibrium: `U = U_p + Z y`, so that each LP
-/// has only `dim(null M) + 1` variables (6 for the paper's model) and inequality rows.
-struct Lp<'a> {
-    model: &'a QuasiStaticModel,
-    in_contact: [bool; N_WHEELS],
-    tau_max: f64,
-    n_cap: f64,
-    /// A particular solution of the equalities.
-    up: DVector<f64>,
-    /// A basis of their null space (n x k).
-    basis: DMatrix<f64>,
+/// clarabel kept between LPs of the same size: only `A` and `b` change, so the set-up
+/// (allocation, symbolic factorisation) is paid once.
+#[derive(Default)]
+pub(super) struct ClarabelCache {
+    solver: Option<(usize, usize, DefaultSolver<f64>)>,
 }
 
-/// A sparse row over `U`: (column, coefficient) pairs.
-type Terms = Vec<(usize, f64)>;
-
-/// A row of the refine LP: terms over `U`, an optional (epigraph index, coefficient), the bound.
-type RefineRow = (Terms, Option<(usize, f64)>, f64);
-
-enum LpOutcome {
-    Solved { u: Vec<f64>, z: f64 },
-    Infeasible,
-    Failed(String),
+/// One kind of LP's solvers: the dense simplex ([`LpSolver`], warm-started from its last optimal
+/// basis) and clarabel, the fallback when the simplex reports anything but an optimum or its
+/// point fails the residual check.
+#[derive(Default)]
+pub(super) struct SolverCache {
+    lp: DenseLp,
+    simplex: LpSolver,
+    clarabel: ClarabelCache,
+    /// LPs handed to clarabel.
+    fallbacks: usize,
+    /// Solve with clarabel only (the reference in tests).
+    clarabel_only: bool,
 }
 
-impl<'a> Lp<'a> {
-    /// The equalities `M U = R` (without the rows of joints whose wheel is lifted) and `T = N = L = 0`
-    /// for the lifted wheels, reduced to their null space. `Err(true)`: they have no solution.
-    fn new(
-        model: &'a QuasiStaticModel,
-        in_contact: [bool; N_WHEELS],
-        tau_max: f64,
-        n_cap: f64,
-    ) -> Result<Self, bool> {
-        let v = model.variant;
-        let n = v.n_unknowns();
-        let lifted = |i: usize| !in_contact[i];
-        let mut rows: Vec<(DVector<f64>, f64)> = Vec::new();
-        for row in 0..model.m.nrows() {
-            // A joint whose wheel is off the ground rests on a stop or moves: its equation of
-            // virtual work does not hold (rows 12, 13: bogies; 14: fork).
-            let dropped = match row {
-                12 => lifted(1) || lifted(3),
-                13 => lifted(2) || lifted(4),
-                14 => lifted(0),
-                _ => false,
-            };
-            if !dropped {
-                rows.push((model.m.row(row).transpose(), model.r[row]));
-            }
-        }
-        for i in (0..N_WHEELS).filter(|i| lifted(*i)) {
-            let mut cols = vec![v.traction_col(i), v.normal_col(i)];
-            cols.extend(v.lateral_col(i));
-            for c in cols {
-                let mut e = DVector::zeros(n);
-                e[c] = 1.0;
-                rows.push((e, 0.0));
-            }
-        }
-        // Square the system with zero rows so that the SVD gives the whole of V.
-        let m_rows = rows.len().max(n);
-        let mut e = DMatrix::zeros(m_rows, n);
-        let mut b = DVector::zeros(m_rows);
-        for (k, (row, rhs)) in rows.iter().enumerate() {
-            e.row_mut(k).copy_from(&row.transpose());
-            b[k] = *rhs;
-        }
-        let svd = e.clone().svd(true, true);
-        let (Some(v_t), Some(_)) = (&svd.v_t, &svd.u) else {
-            return Err(false);
-        };
-        let smax = svd.singular_values.max();
-        let eps = 1e-10 * smax.max(1.0);
-        let up = svd.solve(&b, eps).map_err(|_| false)?;
-        if (&e * &up - &b).amax() > 1e-8 * model.weight_n.max(1.0) {
-            return Err(true);
-        }
-        let null: Vec<usize> = (0..n)
-            .filter(|k| svd.singular_values.get(*k).is_none_or(|s| *s <= eps))
-            .collect();
-        let mut basis = DMatrix::zeros(n, null.len());
-        for (j, k) in null.iter().enumerate() {
-            basis.column_mut(j).copy_from(&v_t.row(*k).transpose());
-        }
-        Ok(Lp {
-            model,
-            in_contact,
-            tau_max,
-            n_cap,
-            up,
-            basis,
-        })
+impl Clone for SolverCache {
+    fn clone(&self) -> Self {
+        SolverCache::default()
     }
+}
 
-    /// The tangential columns of wheel i.
-    fn tangential(&self, i: usize) -> Vec<usize> {
-        let v = self.model.variant;
-        let mut c = vec![v.traction_col(i)];
-        if let Some(l) = v.lateral_col(i) {
-            c.push(l);
-        }
-        c
+impl std::fmt::Debug for SolverCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "SolverCache({:?}, {} fallbacks)",
+            self.simplex.stats, self.fallbacks
+        )
     }
+}
 
-    /// The LP at ratio `rho` with the epigraph variable scaled per wheel by `scale` (newtons: the
-    /// previous iterate's normal forces, which makes the iteration superlinear):
-    /// minimise z s.t. `|T_k| - rho N_k <= z scale_k`, bounds on `N` and `tau`, over `(y, z)`.
+/// Largest row violation (unit rows, relative to `1 + |b_i|`) of a simplex optimum accepted
+/// without clarabel.
+const RESIDUAL_CHECK: f64 = 2e-8;
+
+impl SolverCache {
+    /// Solves `self.lp`: the simplex, else clarabel.
+    fn run(&mut self) -> Result<Vec<f64>, LpOutcome> {
+        if !self.clarabel_only
+            && self.simplex.solve(&self.lp) == LpStatus::Optimal
+            && self.lp.violation(self.simplex.solution()) <= RESIDUAL_CHECK
+        {
+            return Ok(self.simplex.solution().to_vec());
+        }
+        self.fallbacks += 1;
+        clarabel_lp(&self.lp, &mut self.clarabel)
+    }
+}
+
+impl Lp<'_> {
+    /// The Dinkelbach LP at `rho`, `scale` ([`Lp::dinkelbach_lp`]) solved.
     fn solve(&self, rho: f64, scale: &[f64; N_WHEELS], cache: &mut SolverCache) -> LpOutcome {
-        let v = self.model.variant;
-        let k = self.basis.ncols();
-        let nvar = k + 1;
-        // Inequalities a . U + c z <= b, as (sparse a over U, c, b).
-        let mut ineq: Vec<(Terms, f64, f64)> = Vec::new();
-        for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
-            let ncol = v.normal_col(i);
-            for c in self.tangential(i) {
-                for sgn in [1.0, -1.0] {
-                    ineq.push((vec![(c, sgn), (ncol, -rho)], -scale[i], 0.0));
-                }
-            }
-            ineq.push((vec![(ncol, -1.0)], 0.0, 0.0));
-            ineq.push((vec![(ncol, 1.0)], 0.0, self.n_cap));
-        }
-        for i in 0..N_WHEELS {
-            let t = v.torque_col(i);
-            ineq.push((vec![(t, 1.0)], 0.0, self.tau_max));
-            ineq.push((vec![(t, -1.0)], 0.0, self.tau_max));
-        }
-        // In y: (a Z) y + c z <= b - a U_p. Dense columns, then compressed.
-        let m = ineq.len();
-        let mut dense = DMatrix::zeros(m, nvar);
-        let mut b = vec![0.0; m];
-        for (r, (a, c, rhs)) in ineq.iter().enumerate() {
-            dense[(r, k)] = *c;
-            b[r] = rhs - self.project(a, &mut dense, r);
-        }
-        let mut q = vec![0.0; nvar];
-        q[k] = 1.0;
-        match clarabel_lp(&dense, &b, &q, cache) {
+        self.dinkelbach_lp(rho, scale, &mut cache.lp);
+        let k = cache.lp.cols() - 1;
+        match cache.run() {
             Ok(x) => LpOutcome::Solved {
-                u: self.lift(&x[..k]),
+                u: self.lift(&x),
                 z: x[k],
             },
             Err(e) => e,
         }
     }
 
-    /// The second stage: among the torque sets whose largest ratio is at most `rho`, the one with
-    /// the least total tangential force `sum_k |T_k|` (the LP's vertices otherwise put every wheel at
-    /// the limit ratio, some braking against the others; that internal squeeze is what slips first).
+    /// The refine LP at `rho` ([`Lp::refine_lp`]) solved.
     fn refine(&self, rho: f64, cache: &mut SolverCache) -> LpOutcome {
-        let v = self.model.variant;
-        let k = self.basis.ncols();
-        let tang: Vec<(usize, usize)> = (0..N_WHEELS)
-            .filter(|i| self.in_contact[*i])
-            .flat_map(|i| self.tangential(i).into_iter().map(move |c| (c, i)))
-            .collect();
-        let nvar = k + tang.len();
-        // Rows over U plus the epigraph variables t_j: (a over U, (j, coef) over t, b).
-        let mut ineq: Vec<RefineRow> = Vec::new();
-        for (j, &(c, i)) in tang.iter().enumerate() {
-            let ncol = v.normal_col(i);
-            for sgn in [1.0, -1.0] {
-                ineq.push((vec![(c, sgn), (ncol, -rho)], None, 0.0));
-                ineq.push((vec![(c, sgn)], Some((j, -1.0)), 0.0));
-            }
-        }
-        for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
-            let ncol = v.normal_col(i);
-            ineq.push((vec![(ncol, -1.0)], None, 0.0));
-            ineq.push((vec![(ncol, 1.0)], None, self.n_cap));
-        }
-        for i in 0..N_WHEELS {
-            let t = v.torque_col(i);
-            ineq.push((vec![(t, 1.0)], None, self.tau_max));
-            ineq.push((vec![(t, -1.0)], None, self.tau_max));
-        }
-        let m = ineq.len();
-        let mut dense = DMatrix::zeros(m, nvar);
-        let mut b = vec![0.0; m];
-        for (r, (a, t, rhs)) in ineq.iter().enumerate() {
-            if let Some((j, coef)) = t {
-                dense[(r, k + j)] = *coef;
-            }
-            b[r] = rhs - self.project(a, &mut dense, r);
-        }
-        let mut q = vec![0.0; nvar];
-        for qj in q.iter_mut().skip(k) {
-            *qj = 1.0;
-        }
-        match clarabel_lp(&dense, &b, &q, cache) {
+        self.refine_lp(rho, &mut cache.lp);
+        match cache.run() {
             Ok(x) => LpOutcome::Solved {
-                u: self.lift(&x[..k]),
+                u: self.lift(&x),
                 z: 0.0,
             },
             Err(e) => e,
         }
     }
-
-    /// A constraint row `a` over `U` in the null-space coordinates: adds `a Z` to the first
-    /// columns of `dense`'s row `r` and returns `a U_p` (which moves to the right-hand side).
-    fn project(&self, a: &[(usize, f64)], dense: &mut DMatrix<f64>, r: usize) -> f64 {
-        let mut off = 0.0;
-        for &(col, coef) in a {
-            off += coef * self.up[col];
-            for j in 0..self.basis.ncols() {
-                dense[(r, j)] += coef * self.basis[(col, j)];
-            }
-        }
-        off
-    }
-
-    /// `U = U_p + Z y`.
-    fn lift(&self, y: &[f64]) -> Vec<f64> {
-        let u = &self.up + &self.basis * DVector::from_column_slice(y);
-        u.iter().copied().collect()
-    }
-
-    /// `max_k |T_k| / N_k` over the wheels in contact (0 for a wheel with no load and no traction).
-    fn ratio(&self, u: &[f64]) -> f64 {
-        let v = self.model.variant;
-        let scale = 1e-12 * self.model.weight_n;
-        let mut worst: f64 = 0.0;
-        for i in (0..N_WHEELS).filter(|i| self.in_contact[*i]) {
-            let nf = u[v.normal_col(i)].max(0.0);
-            for c in self.tangential(i) {
-                let t = u[c].abs();
-                if t <= scale {
-                    continue;
-                }
-                worst = worst.max(if nf <= scale { f64::INFINITY } else { t / nf });
-            }
-        }
-        worst
-    }
 }
 
-/// Solves `min q.x` s.t. `A x <= b` (A dense, every entry stored so that a cached solver of the
-/// same size takes new values in place).
-fn clarabel_lp(
-    dense: &DMatrix<f64>,
-    b: &[f64],
-    q: &[f64],
-    cache: &mut SolverCache,
-) -> Result<Vec<f64>, LpOutcome> {
-    let (m, nvar) = dense.shape();
-    let nzval: Vec<f64> = dense.as_slice().to_vec(); // column-major
+/// Solves `min c.x` s.t. `A x <= b` with clarabel (A dense, every entry stored so that a cached
+/// solver of the same size takes new values in place).
+pub(super) fn clarabel_lp(lp: &DenseLp, cache: &mut ClarabelCache) -> Result<Vec<f64>, LpOutcome> {
+    let (m, nvar) = (lp.rows(), lp.cols());
+    let nzval: Vec<f64> = lp.column_major();
+    let (b, q) = (lp.b(), lp.c());
     let reuse = matches!(&cache.solver, Some((mm, nn, _)) if *mm == m && *nn == nvar);
     if reuse {
         if let Some((_, _, solver)) = cache.solver.as_mut() {
@@ -685,11 +509,7 @@ impl TorqueOptimiser {
             }
         }
         for i in (0..N_WHEELS).filter(|i| !state.in_contact[*i]) {
-            for c in lp
-                .tangential(i)
-                .into_iter()
-                .chain([v.normal_col(i), v.torque_col(i)])
-            {
+            for c in lp.tangential(i).chain([v.normal_col(i), v.torque_col(i)]) {
                 u[c] = 0.0;
             }
         }
