@@ -183,6 +183,8 @@ pub(super) struct SolverCache {
     clarabel: ClarabelCache,
     /// LPs handed to clarabel.
     fallbacks: usize,
+    /// Of those, LPs the simplex found infeasible (clarabel has the last word).
+    infeasible: usize,
     /// Solve with clarabel only (the reference in tests).
     clarabel_only: bool,
 }
@@ -197,8 +199,8 @@ impl std::fmt::Debug for SolverCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "SolverCache({:?}, {} fallbacks)",
-            self.simplex.stats, self.fallbacks
+            "SolverCache({:?}, {} fallbacks, {} on infeasible LPs)",
+            self.simplex.stats, self.fallbacks, self.infeasible
         )
     }
 }
@@ -210,11 +212,14 @@ const RESIDUAL_CHECK: f64 = 2e-8;
 impl SolverCache {
     /// Solves `self.lp`: the simplex, else clarabel.
     fn run(&mut self) -> Result<Vec<f64>, LpOutcome> {
-        if !self.clarabel_only
-            && self.simplex.solve(&self.lp) == LpStatus::Optimal
-            && self.lp.violation(self.simplex.solution()) <= RESIDUAL_CHECK
-        {
-            return Ok(self.simplex.solution().to_vec());
+        if !self.clarabel_only {
+            let status = self.simplex.solve(&self.lp);
+            if status == LpStatus::Optimal
+                && self.lp.violation(self.simplex.solution()) <= RESIDUAL_CHECK
+            {
+                return Ok(self.simplex.solution().to_vec());
+            }
+            self.infeasible += usize::from(status == LpStatus::Infeasible);
         }
         self.fallbacks += 1;
         clarabel_lp(&self.lp, &mut self.clarabel)
@@ -657,6 +662,66 @@ mod tests {
         s.in_contact = [false; 6];
         let sol = opt.solve(&s).unwrap();
         assert_eq!(sol.status, Status::Infeasible);
+    }
+
+    /// States of a rover driving over rolling ground at 50 Hz (as in the benchmark), with a wheel
+    /// lifted now and then.
+    fn driving(n: usize) -> Vec<TractionState> {
+        (0..n)
+            .map(|k| {
+                let s = 0.1 * k as f64 * 0.02;
+                let mut in_contact = [true; 6];
+                if k % 37 > 30 {
+                    in_contact[k % 6] = false;
+                }
+                TractionState {
+                    bogie: [0.15 * (3.0 * s).sin(), 0.15 * (3.0 * s + 1.0).sin()],
+                    fork: 0.1 * (2.0 * s).sin(),
+                    steering: [0.0; 2],
+                    roll: 0.08 * (1.3 * s).sin(),
+                    pitch: 0.2 * (1.7 * s).sin() - 0.1,
+                    contact_angle: std::array::from_fn(|i| 0.2 * (2.5 * s + i as f64).sin()),
+                    in_contact,
+                    fork_spring_torque_nm: 0.6 * (1.0 + 0.2 * (2.0 * s).sin()),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_simplex_agrees_with_clarabel_and_needs_no_fallback_while_driving() {
+        for variant in [Variant::Paper, Variant::Full3d] {
+            let settings = OptimiserSettings {
+                variant,
+                ..Default::default()
+            };
+            let mut opt = TorqueOptimiser::new(shrimp(), masses(), settings).unwrap();
+            let mut reference = TorqueOptimiser::new(shrimp(), masses(), settings).unwrap();
+            reference.cache.clarabel_only = true;
+            reference.refine_cache.clarabel_only = true;
+            for (k, s) in driving(300).iter().enumerate() {
+                let (a, b) = (opt.solve(s).unwrap(), reference.solve(s).unwrap());
+                assert_eq!(a.status, b.status, "{variant:?} state {k}: {}", a.reason);
+                assert!(
+                    a.ratio == b.ratio || (a.ratio - b.ratio).abs() <= 1e-7,
+                    "{variant:?} state {k}: {} vs {}",
+                    a.ratio,
+                    b.ratio
+                );
+            }
+            // clarabel only confirms the infeasible LPs (the states no torques can hold).
+            assert_eq!(
+                (
+                    opt.cache.fallbacks - opt.cache.infeasible,
+                    opt.refine_cache.fallbacks
+                ),
+                (0, 0),
+                "{variant:?}: {:?} {:?}",
+                opt.cache,
+                opt.refine_cache
+            );
+            assert!(opt.cache.simplex.stats.phase1 < 60, "{:?}", opt.cache);
+        }
     }
 
     #[test]
