@@ -76,30 +76,18 @@ impl<'a> Lp<'a> {
                 rows.push((e, 0.0));
             }
         }
-        // Square the system with zero rows so that the SVD gives the whole of V.
-        let m_rows = rows.len().max(n);
-        let mut e = DMatrix::zeros(m_rows, n);
-        let mut b = DVector::zeros(m_rows);
+        let mut e = DMatrix::zeros(rows.len(), n);
+        let mut b = DVector::zeros(rows.len());
         for (k, (row, rhs)) in rows.iter().enumerate() {
             e.row_mut(k).copy_from(&row.transpose());
             b[k] = *rhs;
         }
-        let svd = e.clone().svd(true, true);
-        let (Some(v_t), Some(_)) = (&svd.v_t, &svd.u) else {
+        let (up, basis) = null_space(&e, &b);
+        if up.iter().chain(basis.iter()).any(|v| !v.is_finite()) {
             return Err(false);
-        };
-        let smax = svd.singular_values.max();
-        let eps = 1e-10 * smax.max(1.0);
-        let up = svd.solve(&b, eps).map_err(|_| false)?;
+        }
         if (&e * &up - &b).amax() > 1e-8 * model.weight_n.max(1.0) {
             return Err(true);
-        }
-        let null: Vec<usize> = (0..n)
-            .filter(|k| svd.singular_values.get(*k).is_none_or(|s| *s <= eps))
-            .collect();
-        let mut basis = DMatrix::zeros(n, null.len());
-        for (j, k) in null.iter().enumerate() {
-            basis.column_mut(j).copy_from(&v_t.row(*k).transpose());
         }
         Ok(Lp {
             model,
@@ -235,5 +223,100 @@ impl<'a> Lp<'a> {
             }
         }
         worst
+    }
+}
+
+/// `E x = b`: the least-norm solution (if there is one; the caller checks the residual) and an
+/// orthonormal basis of the null space of `E`, from the Householder QR of `E^T` with column
+/// pivoting, `E^T P = Q R`. The rank is the number of pivots above `1e-10 max(|E|_col, 1)` (the
+/// threshold the SVD had).
+fn null_space(e: &DMatrix<f64>, b: &DVector<f64>) -> (DVector<f64>, DMatrix<f64>) {
+    let (p, n) = e.shape();
+    let mut w = e.transpose(); // n x p: the equations are its columns
+    let mut rhs = b.clone();
+    let largest = (0..p).map(|j| w.column(j).norm()).fold(0.0, f64::max);
+    let eps = 1e-10 * largest.max(1.0);
+    // The reflectors I - beta v v^T, v over rows k..n.
+    let mut reflectors: Vec<(Vec<f64>, f64)> = Vec::with_capacity(n);
+    for k in 0..p.min(n) {
+        let (j, norm) = (k..p)
+            .map(|j| (j, w.view((k, j), (n - k, 1)).norm()))
+            .fold((k, -1.0), |a, c| if c.1 > a.1 { c } else { a });
+        if norm <= eps {
+            break;
+        }
+        w.swap_columns(k, j);
+        rhs.swap_rows(k, j);
+        let x0 = w[(k, k)];
+        let alpha = if x0 > 0.0 { -norm } else { norm };
+        let mut v: Vec<f64> = (k..n).map(|i| w[(i, k)]).collect();
+        v[0] -= alpha;
+        let vv: f64 = v.iter().map(|x| x * x).sum();
+        let beta = if vv > 0.0 { 2.0 / vv } else { 0.0 };
+        for c in k..p {
+            let dot: f64 = v.iter().enumerate().map(|(i, vi)| vi * w[(k + i, c)]).sum();
+            for (i, vi) in v.iter().enumerate() {
+                w[(k + i, c)] -= beta * dot * vi;
+            }
+        }
+        reflectors.push((v, beta));
+    }
+    let rank = reflectors.len();
+    // Q applied to a vector: H_0 (H_1 (... H_{r-1} y)).
+    let apply_q = |y: &mut DVector<f64>| {
+        for (k, (v, beta)) in reflectors.iter().enumerate().rev() {
+            let dot: f64 = v.iter().enumerate().map(|(i, vi)| vi * y[k + i]).sum();
+            for (i, vi) in v.iter().enumerate() {
+                y[k + i] -= beta * dot * vi;
+            }
+        }
+    };
+    // R11^T y1 = (P^T b)[..r], y2 = 0, x = Q y.
+    let mut y = DVector::zeros(n);
+    for i in 0..rank {
+        let s: f64 = (0..i).map(|l| w[(l, i)] * y[l]).sum();
+        y[i] = (rhs[i] - s) / w[(i, i)];
+    }
+    apply_q(&mut y);
+    let mut basis = DMatrix::zeros(n, n - rank);
+    for (c, j) in (rank..n).enumerate() {
+        let mut q = DVector::zeros(n);
+        q[j] = 1.0;
+        apply_q(&mut q);
+        basis.set_column(c, &q);
+    }
+    (y, basis)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_null_space_is_orthonormal_and_the_solution_least_norm() {
+        // 5 equations in 8 unknowns of rank 4 (the last row a combination of two others), and a
+        // consistent right-hand side.
+        let e = DMatrix::from_fn(5, 8, |i, j| {
+            let f = |i: usize| ((i * 7 + j * 3) % 11) as f64 - 5.0 + 0.1 * (i * j) as f64;
+            if i == 4 {
+                2.0 * f(0) - f(2)
+            } else {
+                f(i)
+            }
+        });
+        let x_true = DVector::from_fn(8, |j, _| (j as f64 * 0.7).sin());
+        let b = &e * &x_true;
+        let (x, z) = null_space(&e, &b);
+        assert_eq!(z.ncols(), 4);
+        assert!((&e * &x - &b).amax() < 1e-12);
+        assert!((&e * &z).amax() < 1e-12);
+        assert!((z.transpose() * &z - DMatrix::identity(4, 4)).amax() < 1e-12);
+        assert!(
+            (z.transpose() * &x).amax() < 1e-12,
+            "not the least-norm solution"
+        );
+        // No equations: the whole space.
+        let (x, z) = null_space(&DMatrix::zeros(0, 3), &DVector::zeros(0));
+        assert_eq!((x.amax(), z.ncols()), (0.0, 3));
     }
 }
