@@ -316,9 +316,17 @@ impl LpSolver {
             let mut cand = std::mem::take(&mut self.cand);
             cand.clear();
             cand.extend_from_slice(&self.warm);
-            self.crash(&cand, None);
+            // A full basis of rows is taken as it is; otherwise (or if it became singular) the
+            // independent rows among it, completed by pseudo-rows.
+            let full = cand.len() == n && {
+                self.set_basis(&cand, &[]);
+                self.factor()
+            };
+            if !full {
+                self.crash(&cand, None);
+            }
             self.cand = cand;
-            if self.factor() {
+            if full || self.factor() {
                 self.compute_x();
                 if self.primal_feasible() {
                     self.stats.warm_primal += 1;
