@@ -444,16 +444,22 @@ impl TorqueOptimiser {
             match lp.solve(rho, &scale, &mut self.cache) {
                 LpOutcome::Solved { u, z } => {
                     let achieved = lp.ratio(&u);
+                    // Upper bound: `achieved`. Lower bound: some wheel has |T*| - rho N* >= z s, so
+                    // rho* >= rho + z max(s / N*). N* is unknown; near convergence the LP's normal
+                    // forces N are within a few per cent of it: the factor is max(s / N) over the
+                    // wheels in contact, at least 1.1 (s far from N, as after a jump of the state,
+                    // must not stop the iteration early).
+                    let factor = (0..N_WHEELS)
+                        .filter(|i| state.in_contact[*i])
+                        .map(|i| scale[i] / u[model.variant.normal_col(i)].max(floor))
+                        .fold(1.1, f64::max);
+                    let gap = achieved - (rho + factor * z.min(0.0));
                     for (i, s) in scale.iter_mut().enumerate() {
                         *s = u[model.variant.normal_col(i)].max(floor);
                     }
                     if best.as_ref().is_none_or(|(_, b)| achieved < *b) {
                         best = Some((u, achieved));
                     }
-                    // Upper bound: `achieved`. Lower bound: some wheel has |T*| - rho N* >= z s, so
-                    // rho* >= rho + z max(s / N*); near convergence s (the last normal forces) is
-                    // within a few per cent of N*: take 1.1 for the factor.
-                    let gap = achieved - (rho + 1.1 * z.min(0.0));
                     if z.abs() <= tol || (z < 0.0 && gap <= 10.0 * tol) {
                         converged = true;
                         break;
@@ -721,6 +727,79 @@ mod tests {
                 opt.refine_cache
             );
             assert!(opt.cache.simplex.stats.phase1 < 60, "{:?}", opt.cache);
+        }
+    }
+
+    #[test]
+    fn the_simplex_agrees_with_clarabel_on_random_states_cold_and_warm() {
+        // Random poses, steep slopes (some beyond the motors) and lifted wheels, each solved once
+        // warm (after the previous random state) and once cold.
+        let mut seed = 7u64;
+        let mut uniform = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for variant in [Variant::Paper, Variant::Full3d] {
+            let settings = OptimiserSettings {
+                variant,
+                ..Default::default()
+            };
+            let mut opt = TorqueOptimiser::new(shrimp(), masses(), settings).unwrap();
+            let mut reference = TorqueOptimiser::new(shrimp(), masses(), settings).unwrap();
+            reference.cache.clarabel_only = true;
+            reference.refine_cache.clarabel_only = true;
+            let mut reference_failed = 0;
+            for k in 0..120 {
+                let mut in_contact = [true; 6];
+                if k % 3 == 0 {
+                    in_contact[(k / 3) % 6] = false;
+                }
+                let s = TractionState {
+                    bogie: [0.3 * uniform(), 0.3 * uniform()],
+                    fork: 0.2 * uniform(),
+                    steering: [0.1 * uniform(), 0.1 * uniform()],
+                    roll: 0.3 * uniform(),
+                    pitch: 0.7 * uniform(),
+                    contact_angle: std::array::from_fn(|_| 0.5 * uniform()),
+                    in_contact,
+                    fork_spring_torque_nm: 0.6 * (1.0 + 0.3 * uniform()),
+                };
+                let b = reference.solve(&s).unwrap();
+                if b.status == Status::SolverFailed {
+                    // clarabel itself stops short now and then on these LPs (insufficient
+                    // progress): nothing to compare with.
+                    reference_failed += 1;
+                    continue;
+                }
+                for cold in [false, true] {
+                    if cold {
+                        opt.reset();
+                        opt.cache.simplex.forget();
+                        opt.refine_cache.simplex.forget();
+                    }
+                    let a = opt.solve(&s).unwrap();
+                    assert_eq!(
+                        a.status, b.status,
+                        "{variant:?} {k} cold {cold}: {} / {} ({} LPs)",
+                        a.reason, b.reason, b.lp_solves
+                    );
+                    assert!(
+                        a.ratio == b.ratio || (a.ratio - b.ratio).abs() <= 1e-7,
+                        "{variant:?} {k} cold {cold}: {} vs {}",
+                        a.ratio,
+                        b.ratio
+                    );
+                }
+            }
+            assert_eq!(
+                opt.cache.fallbacks - opt.cache.infeasible,
+                0,
+                "{variant:?}: {:?}",
+                opt.cache
+            );
+            assert!(reference_failed < 12, "{variant:?}: {reference_failed}");
         }
     }
 

@@ -3,6 +3,10 @@
 
 use super::{LpSolver, LpStatus, CRASH_INDEPENDENCE, PSEUDO, SINGULAR};
 
+/// Longest zero-cost step that drives a pseudo-row out of an optimal basis, relative to
+/// `1 + |x|_inf`.
+const DRIVE_OUT_REACH: f64 = 1e6;
+
 impl LpSolver {
     /// Entry `j` of basis member `k`'s row.
     pub(super) fn coef(&self, k: usize, j: usize) -> f64 {
@@ -329,24 +333,38 @@ impl LpSolver {
             }
             let zero_cost = leave.is_none();
             if zero_cost {
-                // Optimal. Drive out a pseudo-row left (at zero cost) where a row blocks.
-                let Some(k) = (0..n).find(|k| self.basis[*k] & PSEUDO != 0 && !self.stuck[*k])
-                else {
+                // Optimal (phase 1: done, its pseudo-rows are the second phase's business).
+                // Drive out a pseudo-row left, at zero cost, where a row blocks near enough.
+                let free = (0..n).find(|k| self.basis[*k] & PSEUDO != 0 && !self.stuck[*k]);
+                let Some(k) = free.filter(|_| !self.phase1) else {
                     return LpStatus::Optimal;
                 };
                 leave = Some((k, 1.0, 0.0));
             }
             let (k, sign, _) = leave.unwrap_or((0, 1.0, 0.0));
-            let mut blocked = None;
-            for s in [sign, -sign] {
+            let blocked = if zero_cost {
+                // Both directions; the shorter step, unless it goes far beyond the point's scale
+                // (a step along a near-recession direction only loses accuracy).
+                let mut best: Option<(usize, f64)> = None;
+                for s in [1.0, -1.0] {
+                    for i in 0..n {
+                        self.d[i] = s * self.binv[i * n + k];
+                    }
+                    if let Some((r, t)) = self.ratio_test() {
+                        if best.is_none_or(|(_, b)| t < b) {
+                            best = Some((r, t));
+                        }
+                    }
+                }
+                let dmax = self.d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let xmax = self.x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                best.filter(|(_, t)| t * dmax <= DRIVE_OUT_REACH * (1.0 + xmax))
+            } else {
                 for i in 0..n {
-                    self.d[i] = s * self.binv[i * n + k];
+                    self.d[i] = sign * self.binv[i * n + k];
                 }
-                blocked = self.ratio_test();
-                if blocked.is_some() || !zero_cost {
-                    break;
-                }
-            }
+                self.ratio_test()
+            };
             let Some((r, t)) = blocked else {
                 if zero_cost {
                     self.stuck[k] = true;
