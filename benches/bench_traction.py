@@ -1,5 +1,5 @@
-"""Torque optimiser speed: median time per control cycle, solero (Rust, clarabel) against the same
-problem solved with scipy (HiGHS LPs in a bisection on the ratio), in the same process.
+"""Torque optimiser speed: median time per control cycle, solero (Rust: its own dense simplex, clarabel
+as the fallback) against the same problem solved with scipy (HiGHS LPs in a bisection on the ratio), in the same process.
 
 The issue's goal is a median of 200 µs or less per cycle. The input is a sequence of states of a
 rover driving over rolling ground at 50 Hz (slowly changing pitch, roll, bogie and fork angles and
