@@ -251,3 +251,54 @@ fn settings_are_validated() {
     };
     assert!(TorqueOptimiser::new(shrimp(), masses(), s).is_err());
 }
+
+/// The refine stage's optimum is unique in practice: the simplex's vertex and clarabel's interior
+/// point give the same torques (so the simulator sees the same controller).
+#[test]
+fn the_torques_match_clarabel_not_only_the_ratio() {
+    let mut seed = 7u64;
+    let mut uniform = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let settings = OptimiserSettings::default();
+    let mut opt = TorqueOptimiser::new(shrimp(), masses(), settings).unwrap();
+    let mut reference = TorqueOptimiser::new(shrimp(), masses(), settings).unwrap();
+    reference.cache.clarabel_only = true;
+    reference.refine_cache.clarabel_only = true;
+    let mut diffs = vec![];
+    for k in 0..100 {
+        let mut in_contact = [true; 6];
+        if k % 3 == 0 {
+            in_contact[(k / 3) % 6] = false;
+        }
+        let s = TractionState {
+            bogie: [0.3 * uniform(), 0.3 * uniform()],
+            fork: 0.2 * uniform(),
+            steering: [0.0; 2],
+            roll: 0.1 * uniform(),
+            pitch: 0.3 * uniform(),
+            contact_angle: std::array::from_fn(|_| 0.5 * uniform()),
+            in_contact,
+            fork_spring_torque_nm: 0.6,
+        };
+        let (a, b) = (opt.solve(&s).unwrap(), reference.solve(&s).unwrap());
+        if a.ok() && b.ok() || a.status == Status::LiftedWheel && b.status == a.status {
+            let d = (0..6)
+                .map(|i| (a.torques[i] - b.torques[i]).abs())
+                .fold(0.0, f64::max);
+            let sa: f64 = a.traction.iter().map(|t| t.abs()).sum();
+            let sb: f64 = b.traction.iter().map(|t| t.abs()).sum();
+            diffs.push((d, sa - sb, a.ratio - b.ratio));
+        }
+    }
+    assert!(diffs.len() > 90, "{} comparable states", diffs.len());
+    for (k, (dtau, dsum, dratio)) in diffs.iter().enumerate() {
+        assert!(
+            *dtau < 1e-5 && dsum.abs() < 1e-4 && dratio.abs() < 1e-8,
+            "state {k}: torques {dtau:e} N·m, total traction {dsum:e} N, ratio {dratio:e}"
+        );
+    }
+}
