@@ -346,10 +346,12 @@ impl TorqueOptimiser {
         &self.settings
     }
 
-    /// Forgets the warm start.
+    /// Forgets the warm start (the last optimum and the LPs' kept bases).
     pub fn reset(&mut self) {
         self.last_ratio = None;
         self.last_normal = None;
+        self.cache.simplex.forget();
+        self.refine_cache.simplex.forget();
     }
 
     /// The model `M`, `R` for `state`.
