@@ -18,14 +18,18 @@
 //!   (a pseudo-row with a nonzero one first); the blocking row enters, chosen by the two-pass ratio
 //!   test of Harris (among the rows blocking within the tolerance, the largest `|a_i . d|`). When
 //!   no multiplier is negative the basis is optimal; the pseudo-rows left are then driven out at
-//!   zero cost where a row blocks, so that the basis kept for the warm start is a vertex.
+//!   zero cost where a row blocks within `1e6 (1 + |x|_inf)` (a longer step along a near-recession
+//!   direction only loses the point's accuracy), so that the basis kept for the warm start is a
+//!   vertex. The start: the kept basis as it is when it has `n` rows, else its independent rows
+//!   completed by pseudo-rows (Gram-Schmidt).
 //! - **Dual** (from a dual-feasible basis that is not primal feasible: the usual warm start when
 //!   only `b` or `A` moved): the most violated row enters, the row leaving is the dual ratio test's
 //!   (Harris again). No candidate is a Farkas certificate: infeasible.
 //! - **Phase 1** (cold, or a warm basis neither primal nor dual feasible): the primal method on
 //!   `min s s.t. A x - s <= b, s >= 0` from the start point (the previous solution, or 0) and the
 //!   most violated row, stopped as soon as `s` reaches 0; its basis, less the row of `s`, starts
-//!   the second phase. `s > 0` at the optimum: infeasible.
+//!   the second phase. `s > 0` at the optimum: infeasible (clarabel has the last word in the
+//!   optimiser).
 //!
 //! Anti-cycling: after [`LpSettings::bland_after`] consecutive degenerate pivots (a step of zero
 //! length) the rest of the solve uses Bland's smallest-index rule for both choices; the iteration
@@ -39,8 +43,9 @@
 //! failing it, the inverse is recomputed and the primal method resumed once, then
 //! [`LpStatus::Numerical`].
 //!
-//! After the first solve of a size no allocation is made: every buffer is reused. The last optimal
-//! basis (its rows) is the next solve's start when the size is the same.
+//! The buffers are kept between solves: a warm solve whose kept basis is primal or dual feasible
+//! makes no allocation (the cold paths make a few small ones). The last optimal basis (its rows) is
+//! the next solve's start when the size is the same.
 
 /// A dense LP `min c.x s.t. A x <= b`, `x` free; `A` row-major.
 #[derive(Debug, Clone, Default, PartialEq)]
