@@ -252,8 +252,9 @@ fn settings_are_validated() {
     assert!(TorqueOptimiser::new(shrimp(), masses(), s).is_err());
 }
 
-/// The refine stage's optimum is unique in practice: the simplex's vertex and clarabel's interior
-/// point give the same torques (so the simulator sees the same controller).
+/// On these states the simplex's vertex and clarabel's interior point give the same torques, not
+/// only the same ratio (the refine stage's optimum is unique there; on a climbing run 77 of 1301
+/// solves differed by 1e-5 to 1.4e-3 N·m, see NOTES-lp.md).
 #[test]
 fn the_torques_match_clarabel_not_only_the_ratio() {
     let mut seed = 7u64;
