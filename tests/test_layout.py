@@ -234,3 +234,14 @@ def test_the_allowed_lazy_imports_are_still_there():
     # an exception that no longer applies is removed, not kept as a blank permission
     for source, target in LAZY_ALLOWED:
         assert any(i.source == source and i.target == target and i.local for i in IMPORTS), (source, target)
+
+
+def test_no_file_of_the_core_is_over_700_lines():
+    """Issue #17: files split by role; none of ``rust/core/src`` over 700 lines (tests included)."""
+    core = Path(__file__).resolve().parent.parent / "rust" / "core" / "src"
+    long = {
+        str(p.relative_to(core)): n
+        for p in core.rglob("*.rs")
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > 700
+    }
+    assert not long, long

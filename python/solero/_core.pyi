@@ -545,7 +545,7 @@ class StereoVME:
 class TorqueOptimizer:
     """The slip-minimising torque optimiser of the paper's Sect. 4 (Eq. 1-2): among the torques that
     keep static equilibrium (``M U = R``), ``N_i >= 0`` and ``|tau_i| <= max_wheel_torque_nm``,
-    those minimising ``max_i |T_i| / N_i``, by a Dinkelbach-type iteration of LPs (clarabel),
+    those minimising ``max_i |T_i| / N_i``, by a Dinkelbach-type iteration of LPs (solero's dense simplex, clarabel the fallback),
     warm-started between calls, with a second LP that picks the least total traction among the
     optimal sets (``refine``). Use ``solero.traction.TorqueOptimizer`` for the dataclass API.
     Thread-safe: calls from several threads serialise (a solve warm-starts from the one before).

@@ -7,8 +7,8 @@ the two controllers, predictive and reactive.
   force at every wheel (24 unknowns).
 - :func:`optimise_torques` / :class:`TorqueOptimizer`: the torques minimising the largest
   traction-to-normal ratio ``max_i |T_i| / N_i`` (Eq. 2) under equilibrium, ``N_i >= 0`` and the
-  motors' limits, in Rust (a Dinkelbach-type iteration of LPs solved with clarabel, warm-started
-  between cycles). A lifted wheel, an infeasible state or a solver failure gives a flagged result
+  motors' limits, in Rust (a Dinkelbach-type iteration of LPs solved by solero's own dense simplex,
+  clarabel the fallback, warm-started between cycles). A lifted wheel, an infeasible state or a solver failure gives a flagged result
   with a reason, never NaN torques.
 - :class:`PredictiveController` (the paper's, Fig. 5): optimal torques plus the rolling-resistance
   torque of a PID loop on the rover's speed, shared as ``M_wi = (N_i / N_m) M_c`` (Eq. 3). The

@@ -546,7 +546,7 @@ def run_timing(ctx: Context) -> ExperimentResult:
     med, p95 = float(np.median(t)), float(np.percentile(t, 95))
     claim = ClaimResult(
         "S4.online",
-        f"optimiser (Rust, clarabel) median {med:.0f} µs, 95th percentile {p95:.0f} µs per cycle, "
+        f"optimiser (Rust, own simplex, clarabel the fallback) median {med:.0f} µs, 95th percentile {p95:.0f} µs per cycle, "
         f"{med / period_us * 100:.1f} % of the {period_us / 1000:.0f} ms control period",
         bool(p95 < 0.25 * period_us) if log.meta["completed"] else None,
         "Predictive controller over hills at 0.1 m/s; holds when the 95th percentile is under a quarter of "

@@ -54,7 +54,8 @@ pub struct OptimiserSettings {
     pub tolerance: f64,
     /// Largest normal force on one wheel, as a multiple of the weight.
     pub normal_cap: f64,
-    /// Use the last optimum as the next starting ratio.
+    /// Use the last optimum as the next starting ratio, and the LPs' last optimal bases as their
+    /// starting bases; off, every solve starts afresh and depends on its state alone.
     pub warm_start: bool,
     /// Second stage: among the optimal torque sets, the one with the least total traction.
     pub refine: bool,
@@ -393,6 +394,11 @@ impl TorqueOptimiser {
     /// a [`TorqueSolution`] whose status says what happened.
     pub fn solve(&mut self, state: &TractionState) -> Result<TorqueSolution, TractionError> {
         let start = Instant::now();
+        if !self.settings.warm_start {
+            // no history: the kept bases would change the optimum's last bits between calls
+            self.cache.simplex.forget();
+            self.refine_cache.simplex.forget();
+        }
         let model = self.model(state)?;
         let weight = model.weight_n;
         if !state.in_contact.iter().any(|c| *c) {
@@ -420,7 +426,7 @@ impl TorqueOptimiser {
                 } else {
                     (
                         Status::SolverFailed,
-                        "the SVD of the equilibrium equations failed",
+                        "the factorisation of the equilibrium equations failed",
                     )
                 };
                 return Ok(self.fallback(state, status, reason.into(), 0, start));
