@@ -20,7 +20,11 @@ Prints a markdown table and writes it (``--out``, default ``benches/results/side
 JSON file of the same numbers beside it (``.json``), each atomically. Ratios are solero / reference
 (below 1: solero is faster). Benchmarks measure; nothing here asserts.
 
-Run: python3 benches/side_by_side.py [--repeat 3] [--quick] [--out PATH.md]
+Run: python3 benches/side_by_side.py [--repeat 3] [--quick] [--only vme,eif] [--out PATH.md]
+
+``--only`` runs a comma-separated subset of the steps (memory, eif, vme, torque, simulator; also
+``traction`` for torque and ``sim`` for simulator), e.g. ``--only vme`` for the VME row alone; the
+table then has only those rows.
 """
 
 from __future__ import annotations
@@ -293,21 +297,25 @@ def markdown(res: dict) -> str:
         "| case | solero | reference | solero / reference | notes |",
         "|---|---|---|---|---|",
     ]
-    e = res["eif"]
-    lines.append(
-        f"| EIF cycle (predict + IMU + odometry update), from Python | {fmt_time(e['solero_s'])} | "
-        f"{fmt_time(e['reference_s'])} (filterpy EKF) | {e['ratio']:.3f} | {e['cycles']} cycles at 100 Hz; states "
-        f"apart by {e['max_abs_state_difference']:.1e} at the end, variances by {e['max_rel_variance_difference']:.1e} (rel.) |"
-    )
-    w = res["vme"]
-    s, r = w["solero"], w["reference"]
-    lines.append(
-        f"| VME per pair, {w['pairs']} pairs {w['size']} | {fmt_time(w['solero_s'])} | {fmt_time(w['reference_s'])} "
-        f"(OpenCV ORB + PnP RANSAC) | {w['ratio']:.3f} | {w['path_m']:.2f} m; drift {s['drift_percent']:.3f} % vs "
-        f"{r['drift_percent']:.3f} %, median step error {s['median_step_error_m'] * 1e3:.2f} vs "
-        f"{r['median_step_error_m'] * 1e3:.2f} mm, failed {s['failed']} vs {r['failed']} |"
-    )
+    e = res.get("eif")
+    if e:
+        lines.append(
+            f"| EIF cycle (predict + IMU + odometry update), from Python | {fmt_time(e['solero_s'])} | "
+            f"{fmt_time(e['reference_s'])} (filterpy EKF) | {e['ratio']:.3f} | {e['cycles']} cycles at 100 Hz; states "
+            f"apart by {e['max_abs_state_difference']:.1e} at the end, variances by {e['max_rel_variance_difference']:.1e} (rel.) |"
+        )
+    w = res.get("vme")
+    if w:
+        s, r = w["solero"], w["reference"]
+        lines.append(
+            f"| VME per pair, {w['pairs']} pairs {w['size']} | {fmt_time(w['solero_s'])} | {fmt_time(w['reference_s'])} "
+            f"(OpenCV ORB + PnP RANSAC) | {w['ratio']:.3f} | {w['path_m']:.2f} m; drift {s['drift_percent']:.3f} % vs "
+            f"{r['drift_percent']:.3f} %, median step error {s['median_step_error_m'] * 1e3:.2f} vs "
+            f"{r['median_step_error_m'] * 1e3:.2f} mm, failed {s['failed']} vs {r['failed']} |"
+        )
     for variant, label in (("paper", "paper (15x20)"), ("full3d", "full3d (15x24)")):
+        if "torque" not in res:
+            break
         t = res["torque"][variant]
         lines.append(
             f"| torque optimiser per cycle, {label}, warm | {fmt_time(t['solero_s'])} (Rust inside "
@@ -315,14 +323,17 @@ def markdown(res: dict) -> str:
             f"{t['cycles']} / {t['scipy_cycles']} cycles; {t['lp_mean']:.2f} LPs per cycle; optimum within "
             f"{t['max_ratio_difference']:.1e} |"
         )
-    lines += [
-        "",
-        "| simulator, real-time factor | no rendering | stereo 2 Hz | rendered / not |",
-        "|---|---|---|---|",
-    ]
-    for name, x in res["simulator"].items():
-        lines.append(f"| {name} | {x['rtf_no_rendering']:.1f}x | {x['rtf_stereo_2hz']:.1f}x | {x['ratio']:.2f} |")
-    mem = res["memory"]
+    if "simulator" in res:
+        lines += [
+            "",
+            "| simulator, real-time factor | no rendering | stereo 2 Hz | rendered / not |",
+            "|---|---|---|---|",
+        ]
+        for name, x in res["simulator"].items():
+            lines.append(f"| {name} | {x['rtf_no_rendering']:.1f}x | {x['rtf_stereo_2hz']:.1f}x | {x['ratio']:.2f} |")
+    mem = res.get("memory")
+    if not mem:
+        return "\n".join(lines) + "\n"
     lines += [
         "",
         f"Memory: {mem['minutes']:g} min at 200 Hz ({mem['imu_samples']} IMU samples, {mem['updates']} updates, "
@@ -365,6 +376,10 @@ def main() -> int:
     ap.add_argument(
         "--out", type=Path, default=HERE / "results" / "side_by_side.md", help="markdown file (the JSON goes beside it)"
     )
+    ap.add_argument(
+        "--only",
+        help="comma-separated steps to run (memory, eif, vme, torque or traction, simulator or sim); default: all",
+    )
     args = ap.parse_args()
     if args.repeat < 1:
         ap.error(f"--repeat: expected 1 or more, got {args.repeat}")
@@ -378,6 +393,13 @@ def main() -> int:
         ("torque", lambda: bench_torque(size["traction_cycles"], size["scipy_cycles"])),
         ("simulator", lambda: bench_simulator(size["sim_seconds"], args.repeat)),
     )
+    if args.only:
+        aliases = {"traction": "torque", "sim": "simulator"}
+        wanted = {aliases.get(x.strip(), x.strip()) for x in args.only.split(",") if x.strip()}
+        unknown = wanted - {name for name, _ in steps}
+        if unknown or not wanted:
+            ap.error(f"--only: expected steps among memory, eif, vme, torque, simulator; got {args.only!r}")
+        steps = tuple((name, step) for name, step in steps if name in wanted)
     for name, step in steps:
         t0 = time.perf_counter()
         res[name] = step()
