@@ -16,7 +16,7 @@ mod common;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use solero_core::vision::features::{detect, harris_response};
+use solero_core::vision::features::{detect, harris_response, Detector};
 use solero_core::vision::stereo::{match_corners, Prepared};
 use solero_core::vision::track::match_frames;
 use solero_core::vision::{estimate_motion, GrayImage, StereoCamera, StereoVme, VmeParams};
@@ -209,6 +209,14 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("detect", |b| {
         b.iter(|| detect(black_box(&l2), &params.detector))
+    });
+    let mut detector = Detector::default();
+    let mut found = Vec::new();
+    group.bench_function("detect_buffers_kept", |b| {
+        b.iter(|| {
+            detector.detect_into(black_box(&l2), &params.detector, &mut found);
+            found.len()
+        })
     });
     group.bench_function("integral_images_pair", |b| {
         b.iter(|| (Prepared::new(black_box(l2)), Prepared::new(black_box(r2))))
