@@ -69,43 +69,80 @@ impl<'a> GrayImage<'a> {
 }
 
 /// Integral images of the intensities and of their squares, for O(1) patch statistics.
+///
+/// Both are kept modulo 2^32 (wrapping u32): a box's sum and sum of squares come out exact for any
+/// box of at most 66051 pixels (`66051 * 255^2 < 2^32`), far more than a correlation patch.
 #[derive(Default)]
 pub(crate) struct Integral {
     width: usize,
-    sum: Vec<u32>,
-    sq: Vec<u64>,
+    pub(crate) sum: Vec<u32>,
+    pub(crate) sq: Vec<u32>,
 }
+
+/// The boxes `box_stats` may be asked about: at most this many pixels.
+pub(crate) const MAX_BOX_PIXELS: usize = 66051;
 
 impl Integral {
     pub(crate) fn new(img: &GrayImage<'_>) -> Self {
-        let (w, h) = (img.width(), img.height());
-        let w1 = w + 1;
-        let mut sum = vec![0u32; w1 * (h + 1)];
-        let mut sq = vec![0u64; w1 * (h + 1)];
-        for y in 0..h {
-            let row = img.row(y);
-            let (mut rs, mut rq) = (0u32, 0u64);
-            for x in 0..w {
-                let p = row[x] as u32;
-                rs += p;
-                rq += (p * p) as u64;
-                sum[(y + 1) * w1 + x + 1] = sum[y * w1 + x + 1] + rs;
-                sq[(y + 1) * w1 + x + 1] = sq[y * w1 + x + 1] + rq;
-            }
-        }
-        Integral { width: w1, sum, sq }
+        let mut i = Integral::default();
+        i.compute(img);
+        i
     }
 
-    /// Sum and sum of squares over the box `[x0, x1) x [y0, y1)`.
+    /// Recomputes the integral images of `img`, reusing the buffers.
+    pub(crate) fn compute(&mut self, img: &GrayImage<'_>) {
+        let (w, h) = (img.width(), img.height());
+        let w1 = w + 1;
+        self.width = w1;
+        self.sum.clear();
+        self.sum.resize(w1 * (h + 1), 0);
+        self.sq.clear();
+        self.sq.resize(w1 * (h + 1), 0);
+        for y in 0..h {
+            let row = img.row(y);
+            // The row's running sums (a dependency chain), then the row above added (vectorised).
+            let (above, cur) = self.sum.split_at_mut((y + 1) * w1);
+            let (above_q, cur_q) = self.sq.split_at_mut((y + 1) * w1);
+            let (cur, cur_q) = (&mut cur[1..w1], &mut cur_q[1..w1]);
+            let (mut rs, mut rq) = (0u32, 0u32);
+            for ((o, q), &p) in cur.iter_mut().zip(cur_q.iter_mut()).zip(row) {
+                let p = p as u32;
+                rs = rs.wrapping_add(p);
+                rq = rq.wrapping_add(p * p);
+                *o = rs;
+                *q = rq;
+            }
+            let (up, up_q) = (
+                &above[y * w1 + 1..(y + 1) * w1],
+                &above_q[y * w1 + 1..(y + 1) * w1],
+            );
+            for (o, &u) in cur.iter_mut().zip(up) {
+                *o = o.wrapping_add(u);
+            }
+            for (o, &u) in cur_q.iter_mut().zip(up_q) {
+                *o = o.wrapping_add(u);
+            }
+        }
+    }
+
+    /// The row `y` of the integral images (`width + 1` entries each).
+    #[inline]
+    pub(crate) fn rows(&self, y: usize) -> (&[u32], &[u32]) {
+        let w = self.width;
+        (&self.sum[y * w..(y + 1) * w], &self.sq[y * w..(y + 1) * w])
+    }
+
+    /// Sum and sum of squares over the box `[x0, x1) x [y0, y1)` (at most [`MAX_BOX_PIXELS`]).
     #[inline]
     pub(crate) fn box_stats(&self, x0: usize, y0: usize, x1: usize, y1: usize) -> (i64, i64) {
+        debug_assert!((x1 - x0) * (y1 - y0) <= MAX_BOX_PIXELS);
         let w = self.width;
-        let s = self.sum[y1 * w + x1] as i64 + self.sum[y0 * w + x0] as i64
-            - self.sum[y0 * w + x1] as i64
-            - self.sum[y1 * w + x0] as i64;
-        let q = self.sq[y1 * w + x1] as i64 + self.sq[y0 * w + x0] as i64
-            - self.sq[y0 * w + x1] as i64
-            - self.sq[y1 * w + x0] as i64;
-        (s, q)
+        let corners = |v: &[u32]| {
+            v[y1 * w + x1]
+                .wrapping_add(v[y0 * w + x0])
+                .wrapping_sub(v[y0 * w + x1])
+                .wrapping_sub(v[y1 * w + x0]) as i64
+        };
+        (corners(&self.sum), corners(&self.sq))
     }
 }

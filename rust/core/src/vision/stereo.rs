@@ -138,37 +138,254 @@ pub(crate) fn textured(s: (i64, i64), r: usize, min_std: f64) -> bool {
     var > min_std * min_std && var > 0.0
 }
 
-/// `dots[k]` = Σ patch(a at (xa, y)) · patch(b at (xb0 + k, y)) for k in 0..count; the patches of
-/// `b` slide along the row, so each step is a multiply-add over contiguous pixels.
+/// Lanes of one block of disparities in [`correlations`]: sixteen i32 accumulators (two AVX2
+/// registers) kept in registers over the whole patch.
+const LANES: usize = 16;
+
+/// `out[k]` = the ZNCC of the patch of `a` at `(xa, y)` against the patch of `b` at `(xb0 + k, y)`
+/// for `k < out.len()`, -1 where either patch is flat; `var_a` is `n ΣA² - (ΣA)²` of `a`'s patch.
+///
+/// The dot products are exact integers (i32: at most `441 * 255^2 < 2^31`), accumulated over the
+/// patch for a block of [`LANES`] disparities at once; the patch sums of `b` come from its
+/// integral rows, a slice per disparity block; every integer is exact in f64 (below 2^53), so the
+/// correlation `(n ΣAB - ΣA ΣB) / sqrt(var_a var_b)` is the former per-disparity formula to the
+/// bit, here four lanes at a time.
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn sliding_dots(
+fn correlations<const AVX2: bool>(
+    a: &Prepared<'_>,
+    xa: usize,
+    sa: (i64, i64),
+    b: &Prepared<'_>,
+    xb0: usize,
+    y: usize,
+    r: usize,
+    out: &mut [f64],
+    dots: &mut Vec<i32>,
+) {
+    let count = out.len();
+    let m = 2 * r + 1;
+    let n = (m * m) as f64;
+    dots.clear();
+    dots.resize(count, 0);
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: AVX2 is only true in `correlations_avx2`, called where the CPU has it.
+        unsafe { block_dots_avx2(a, xa, b, xb0, y, r, dots) }
+    } else {
+        block_dots(a, xa, b, xb0, y, r, dots)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    block_dots(a, xa, b, xb0, y, r, dots);
+    let (top, top_q) = b.integral.rows(y - r);
+    let (bot, bot_q) = b.integral.rows(y + r + 1);
+    let (lo, hi) = (xb0 - r, xb0 + r + 1);
+    let box_sum = |v_top: &[u32], v_bot: &[u32], k: usize| {
+        v_bot[hi + k]
+            .wrapping_sub(v_top[hi + k])
+            .wrapping_sub(v_bot[lo + k])
+            .wrapping_add(v_top[lo + k]) as i32 as f64
+    };
+    let var_a = (sa.1 * (m * m) as i64 - sa.0 * sa.0) as f64;
+    let sa0 = sa.0 as f64;
+    for (k, (o, &dot)) in out.iter_mut().zip(dots.iter()).enumerate() {
+        let sb = box_sum(top, bot, k);
+        let qb = box_sum(top_q, bot_q, k);
+        let var_b = n * qb - sb * sb;
+        let num = n * dot as f64 - sa0 * sb;
+        *o = if var_a <= 0.0 || var_b <= 0.0 {
+            -1.0
+        } else {
+            num / (var_a * var_b).sqrt()
+        };
+    }
+}
+
+/// `dots[k]` = Σ patch(a at (xa, y)) · patch(b at (xb0 + k, y)), exact (i32): blocks of
+/// [`LANES`] disparities accumulated over the whole patch, then one at a time for the rest.
+#[inline(always)]
+fn block_dots(
     a: &Prepared<'_>,
     xa: usize,
     b: &Prepared<'_>,
     xb0: usize,
     y: usize,
-    count: usize,
     r: usize,
-    dots: &mut Vec<u32>,
+    dots: &mut [i32],
 ) {
-    dots.clear();
-    dots.resize(count, 0);
-    for dy in 0..=2 * r {
-        let ra = &a.img.row(y + dy - r)[xa - r..=xa + r];
-        let rb = b.img.row(y + dy - r);
-        for (dx, &p) in ra.iter().enumerate() {
-            let p = p as u32;
-            let seg = &rb[xb0 - r + dx..xb0 - r + dx + count];
-            for (acc, &q) in dots.iter_mut().zip(seg) {
-                *acc += p * q as u32;
+    let count = dots.len();
+    let m = 2 * r + 1;
+    // Blocks of LANES disparities; the last one shifted back to end at `count` (recomputing a few).
+    let mut k0 = 0;
+    while k0 < count {
+        let k = if k0 + LANES <= count {
+            k0
+        } else if count >= LANES {
+            count - LANES
+        } else {
+            break;
+        };
+        let mut acc = [0i32; LANES];
+        for dy in 0..m {
+            let ra = &a.img.row(y + dy - r)[xa - r..xa - r + m];
+            let rb = &b.img.row(y + dy - r)[xb0 - r + k..];
+            for (dx, &pa) in ra.iter().enumerate() {
+                let pa = pa as i32;
+                let q: &[u8; LANES] = rb[dx..dx + LANES].try_into().unwrap();
+                for l in 0..LANES {
+                    acc[l] += pa * q[l] as i32;
+                }
             }
         }
+        dots[k..k + LANES].copy_from_slice(&acc);
+        k0 = k + LANES;
     }
+    single_dots(a, xa, b, xb0, y, r, dots, k0);
+}
+
+/// `dots[k]` for `k >= from`, one at a time.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn single_dots(
+    a: &Prepared<'_>,
+    xa: usize,
+    b: &Prepared<'_>,
+    xb0: usize,
+    y: usize,
+    r: usize,
+    dots: &mut [i32],
+    from: usize,
+) {
+    let m = 2 * r + 1;
+    for (k, d) in dots.iter_mut().enumerate().skip(from) {
+        let mut acc = 0i32;
+        for dy in 0..m {
+            let ra = &a.img.row(y + dy - r)[xa - r..xa - r + m];
+            let rb = &b.img.row(y + dy - r)[xb0 - r + k..xb0 - r + k + m];
+            acc += ra
+                .iter()
+                .zip(rb)
+                .map(|(&p, &q)| p as i32 * q as i32)
+                .sum::<i32>();
+        }
+        *d = acc;
+    }
+}
+
+/// [`block_dots`] with AVX2 multiply-adds of pairs of 16-bit pixels (`vpmaddwd`): per pair of
+/// patch columns, the 16 disparities' pixels of both columns interleaved against the two left
+/// pixels, 32 exact products summed into 16 i32 lanes by two instructions.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn block_dots_avx2(
+    a: &Prepared<'_>,
+    xa: usize,
+    b: &Prepared<'_>,
+    xb0: usize,
+    y: usize,
+    r: usize,
+    dots: &mut [i32],
+) {
+    use std::arch::x86_64::*;
+    let count = dots.len();
+    let m = 2 * r + 1;
+    let mut k0 = 0;
+    while k0 < count {
+        let k = if k0 + LANES <= count {
+            k0
+        } else if count >= LANES {
+            count - LANES
+        } else {
+            break;
+        };
+        let (mut lo, mut hi) = (_mm256_setzero_si256(), _mm256_setzero_si256());
+        for dy in 0..m {
+            let ra = &a.img.row(y + dy - r)[xa - r..xa - r + m];
+            let rb = &b.img.row(y + dy - r)[xb0 - r + k..];
+            let load = |dx: usize| {
+                let q: &[u8; LANES] = rb[dx..dx + LANES].try_into().unwrap();
+                // SAFETY: `q` is 16 readable bytes; an unaligned load.
+                _mm256_cvtepu8_epi16(unsafe { _mm_loadu_si128(q.as_ptr() as *const __m128i) })
+            };
+            let mut dx = 0;
+            while dx < m {
+                let q0 = load(dx);
+                let (q1, c) = if dx + 1 < m {
+                    (load(dx + 1), (ra[dx] as i32) | ((ra[dx + 1] as i32) << 16))
+                } else {
+                    (_mm256_setzero_si256(), ra[dx] as i32)
+                };
+                let c = _mm256_set1_epi32(c);
+                lo = _mm256_add_epi32(lo, _mm256_madd_epi16(_mm256_unpacklo_epi16(q0, q1), c));
+                hi = _mm256_add_epi32(hi, _mm256_madd_epi16(_mm256_unpackhi_epi16(q0, q1), c));
+                dx += 2;
+            }
+        }
+        // lo holds disparities 0-3 and 8-11 of the block, hi 4-7 and 12-15 (in-lane unpacks).
+        let first = _mm256_permute2x128_si256(lo, hi, 0x20);
+        let second = _mm256_permute2x128_si256(lo, hi, 0x31);
+        let out: &mut [i32; LANES] = (&mut dots[k..k + LANES]).try_into().unwrap();
+        // SAFETY: `out` is 16 writable i32; unaligned stores.
+        unsafe {
+            _mm256_storeu_si256(out.as_mut_ptr() as *mut __m256i, first);
+            _mm256_storeu_si256(out.as_mut_ptr().add(8) as *mut __m256i, second);
+        }
+        k0 = k + LANES;
+    }
+    single_dots(a, xa, b, xb0, y, r, dots, k0);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn correlations_avx2(
+    a: &Prepared<'_>,
+    xa: usize,
+    sa: (i64, i64),
+    b: &Prepared<'_>,
+    xb0: usize,
+    y: usize,
+    r: usize,
+    out: &mut [f64],
+    dots: &mut Vec<i32>,
+) {
+    correlations::<true>(a, xa, sa, b, xb0, y, r, out, dots)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn correlations_dispatch(
+    a: &Prepared<'_>,
+    xa: usize,
+    sa: (i64, i64),
+    b: &Prepared<'_>,
+    xb0: usize,
+    y: usize,
+    r: usize,
+    out: &mut [f64],
+    dots: &mut Vec<i32>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has the features the function is compiled for (checked just above).
+            return unsafe { correlations_avx2(a, xa, sa, b, xb0, y, r, out, dots) };
+        }
+    }
+    correlations::<false>(a, xa, sa, b, xb0, y, r, out, dots)
+}
+
+/// The buffers of the stereo search, kept from one pair to the next.
+#[derive(Default)]
+pub struct Matcher {
+    costs: Vec<f64>,
+    back: Vec<f64>,
+    by_k: Vec<f64>,
+    dots: Vec<i32>,
 }
 
 /// The ZNCC of the patch of `a` at `(x, y)` against the patches of `b` along the same row, at
 /// disparities `0..=dmax` in the direction `sign` (-1: b is the right image, to the left of x).
-/// Returns the best disparity; `costs[d]` holds every correlation.
+/// Returns the best disparity (the last of equal maxima); `costs[d]` holds every correlation.
 #[allow(clippy::too_many_arguments)]
 fn search_row(
     a: &Prepared<'_>,
@@ -178,7 +395,8 @@ fn search_row(
     sign: isize,
     p: &StereoParams,
     costs: &mut Vec<f64>,
-    dots: &mut Vec<u32>,
+    by_k: &mut Vec<f64>,
+    dots: &mut Vec<i32>,
 ) -> Option<usize> {
     let r = p.patch_radius;
     let w = b.img.width();
@@ -187,25 +405,27 @@ fn search_row(
     } else {
         p.max_disparity.min((w - 1 - r).checked_sub(x)?)
     };
-    let n = ((2 * r + 1) * (2 * r + 1)) as i64;
     let sa = stats(a, x, y, r);
-    let var_a = n * sa.1 - sa.0 * sa.0;
-    // The leftmost patch of b searched, and where disparity d sits in `dots`.
+    // The leftmost patch of b searched, and where disparity d sits: k = d (sign > 0) or dmax - d.
     let xb0 = if sign < 0 { x - dmax } else { x };
-    sliding_dots(a, x, b, xb0, y, dmax + 1, r, dots);
     costs.clear();
-    for d in 0..=dmax {
-        let k = if sign < 0 { dmax - d } else { d };
-        let xb = xb0 + k;
-        let (sb, qb) = stats(b, xb, y, r);
-        let var_b = n * qb - sb * sb;
-        costs.push(if var_a <= 0 || var_b <= 0 {
-            -1.0
-        } else {
-            (n * dots[k] as i64 - sa.0 * sb) as f64 / ((var_a as f64) * (var_b as f64)).sqrt()
-        });
+    costs.resize(dmax + 1, 0.0);
+    if sign < 0 {
+        by_k.clear();
+        by_k.resize(dmax + 1, 0.0);
+        correlations_dispatch(a, x, sa, b, xb0, y, r, by_k, dots);
+        for (c, &v) in costs.iter_mut().zip(by_k.iter().rev()) {
+            *c = v;
+        }
+    } else {
+        correlations_dispatch(a, x, sa, b, xb0, y, r, costs, dots);
     }
-    let (best, _) = costs.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    let mut best = 0;
+    for (d, c) in costs.iter().enumerate().skip(1) {
+        if c.total_cmp(&costs[best]).is_ge() {
+            best = d;
+        }
+    }
     Some(best)
 }
 
@@ -218,38 +438,63 @@ pub fn match_corners(
     corners: &[Corner],
     p: &StereoParams,
 ) -> Vec<Option<[f64; 3]>> {
-    let r = p.patch_radius;
-    let (w, h) = (left.img.width(), left.img.height());
-    let mut costs = Vec::with_capacity(p.max_disparity + 1);
-    let mut back = Vec::with_capacity(p.max_disparity + 1);
-    let mut dots = Vec::with_capacity(p.max_disparity + 1);
-    corners
-        .iter()
-        .map(|c| {
-            let (x, y) = (c.x, c.y);
-            if x < r || y < r || x + r >= w || y + r >= h {
-                return None;
-            }
-            if !textured(stats(left, x, y, r), r, p.min_patch_std) {
-                return None;
-            }
-            let d = search_row(left, right, x, y, -1, p, &mut costs, &mut dots)?;
-            if d == 0 || d + 1 >= costs.len() || costs[d] < p.min_zncc {
-                return None;
-            }
-            // Left-right consistency: the right patch's best match back in the left image.
-            let xr = x - d;
-            let d_back = search_row(right, left, xr, y, 1, p, &mut back, &mut dots)?;
-            if d_back.abs_diff(d) > 1 {
-                return None;
-            }
-            let disparity = d as f64 + parabola_offset(costs[d - 1], costs[d], costs[d + 1]);
-            if disparity < p.min_disparity {
-                return None;
-            }
-            Some([c.u, c.u - disparity, c.v])
-        })
-        .collect()
+    let mut out = Vec::with_capacity(corners.len());
+    Matcher::default().match_into(left, right, corners, p, &mut out);
+    out
+}
+
+impl Matcher {
+    /// [`match_corners`] into `out` (cleared first), with the buffers kept.
+    pub fn match_into(
+        &mut self,
+        left: &Prepared<'_>,
+        right: &Prepared<'_>,
+        corners: &[Corner],
+        p: &StereoParams,
+        out: &mut Vec<Option<[f64; 3]>>,
+    ) {
+        out.clear();
+        out.extend(corners.iter().map(|c| self.one(left, right, c, p)));
+    }
+
+    fn one(
+        &mut self,
+        left: &Prepared<'_>,
+        right: &Prepared<'_>,
+        c: &Corner,
+        p: &StereoParams,
+    ) -> Option<[f64; 3]> {
+        let r = p.patch_radius;
+        let (w, h) = (left.img.width(), left.img.height());
+        let (x, y) = (c.x, c.y);
+        if x < r || y < r || x + r >= w || y + r >= h {
+            return None;
+        }
+        if !textured(stats(left, x, y, r), r, p.min_patch_std) {
+            return None;
+        }
+        let Matcher {
+            costs,
+            back,
+            by_k,
+            dots,
+        } = self;
+        let d = search_row(left, right, x, y, -1, p, costs, by_k, dots)?;
+        if d == 0 || d + 1 >= costs.len() || costs[d] < p.min_zncc {
+            return None;
+        }
+        // Left-right consistency: the right patch's best match back in the left image.
+        let xr = x - d;
+        let d_back = search_row(right, left, xr, y, 1, p, back, by_k, dots)?;
+        if d_back.abs_diff(d) > 1 {
+            return None;
+        }
+        let disparity = d as f64 + parabola_offset(costs[d - 1], costs[d], costs[d + 1]);
+        if disparity < p.min_disparity {
+            return None;
+        }
+        Some([c.u, c.u - disparity, c.v])
+    }
 }
 
 /// The triangulated point (left camera frame, m) and its covariance (m²) for each observation.
@@ -270,6 +515,187 @@ pub fn triangulate_all(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The implementation before the blocked, vectorised one: the reference it must equal.
+    /// `dots[k]` = Σ patch(a at (xa, y)) · patch(b at (xb0 + k, y)) for k in 0..count; the patches of
+    /// `b` slide along the row, so each step is a multiply-add over contiguous pixels.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_sliding_dots(
+        a: &Prepared<'_>,
+        xa: usize,
+        b: &Prepared<'_>,
+        xb0: usize,
+        y: usize,
+        count: usize,
+        r: usize,
+        dots: &mut Vec<u32>,
+    ) {
+        dots.clear();
+        dots.resize(count, 0);
+        for dy in 0..=2 * r {
+            let ra = &a.img.row(y + dy - r)[xa - r..=xa + r];
+            let rb = b.img.row(y + dy - r);
+            for (dx, &p) in ra.iter().enumerate() {
+                let p = p as u32;
+                let seg = &rb[xb0 - r + dx..xb0 - r + dx + count];
+                for (acc, &q) in dots.iter_mut().zip(seg) {
+                    *acc += p * q as u32;
+                }
+            }
+        }
+    }
+
+    /// The ZNCC of the patch of `a` at `(x, y)` against the patches of `b` along the same row, at
+    /// disparities `0..=dmax` in the direction `sign` (-1: b is the right image, to the left of x).
+    /// Returns the best disparity; `costs[d]` holds every correlation.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_search_row(
+        a: &Prepared<'_>,
+        b: &Prepared<'_>,
+        x: usize,
+        y: usize,
+        sign: isize,
+        p: &StereoParams,
+        costs: &mut Vec<f64>,
+        dots: &mut Vec<u32>,
+    ) -> Option<usize> {
+        let r = p.patch_radius;
+        let w = b.img.width();
+        let dmax = if sign < 0 {
+            p.max_disparity.min(x.checked_sub(r)?)
+        } else {
+            p.max_disparity.min((w - 1 - r).checked_sub(x)?)
+        };
+        let n = ((2 * r + 1) * (2 * r + 1)) as i64;
+        let sa = stats(a, x, y, r);
+        let var_a = n * sa.1 - sa.0 * sa.0;
+        // The leftmost patch of b searched, and where disparity d sits in `dots`.
+        let xb0 = if sign < 0 { x - dmax } else { x };
+        reference_sliding_dots(a, x, b, xb0, y, dmax + 1, r, dots);
+        costs.clear();
+        for d in 0..=dmax {
+            let k = if sign < 0 { dmax - d } else { d };
+            let xb = xb0 + k;
+            let (sb, qb) = stats(b, xb, y, r);
+            let var_b = n * qb - sb * sb;
+            costs.push(if var_a <= 0 || var_b <= 0 {
+                -1.0
+            } else {
+                (n * dots[k] as i64 - sa.0 * sb) as f64 / ((var_a as f64) * (var_b as f64)).sqrt()
+            });
+        }
+        let (best, _) = costs.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+        Some(best)
+    }
+
+    /// The stereo observation `[u_left, u_right, v]` of each corner, or None where it has no
+    /// reliable match (flat patch, weak or ambiguous correlation, failed left-right check, peak at
+    /// the end of the search range, or a disparity below `min_disparity`).
+    fn reference_match_corners(
+        left: &Prepared<'_>,
+        right: &Prepared<'_>,
+        corners: &[Corner],
+        p: &StereoParams,
+    ) -> Vec<Option<[f64; 3]>> {
+        let r = p.patch_radius;
+        let (w, h) = (left.img.width(), left.img.height());
+        let mut costs = Vec::with_capacity(p.max_disparity + 1);
+        let mut back = Vec::with_capacity(p.max_disparity + 1);
+        let mut dots = Vec::with_capacity(p.max_disparity + 1);
+        corners
+            .iter()
+            .map(|c| {
+                let (x, y) = (c.x, c.y);
+                if x < r || y < r || x + r >= w || y + r >= h {
+                    return None;
+                }
+                if !textured(stats(left, x, y, r), r, p.min_patch_std) {
+                    return None;
+                }
+                let d = reference_search_row(left, right, x, y, -1, p, &mut costs, &mut dots)?;
+                if d == 0 || d + 1 >= costs.len() || costs[d] < p.min_zncc {
+                    return None;
+                }
+                // Left-right consistency: the right patch's best match back in the left image.
+                let xr = x - d;
+                let d_back = reference_search_row(right, left, xr, y, 1, p, &mut back, &mut dots)?;
+                if d_back.abs_diff(d) > 1 {
+                    return None;
+                }
+                let disparity = d as f64 + parabola_offset(costs[d - 1], costs[d], costs[d + 1]);
+                if disparity < p.min_disparity {
+                    return None;
+                }
+                Some([c.u, c.u - disparity, c.v])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn matches_equal_the_reference_to_the_bit() {
+        // Textures with plateaus (exact ties of the correlation) and noise, shifted by a few
+        // disparities, every corner of a grid; radii and ranges that leave short searches too.
+        for (seed, (w, h)) in [(1u64, (200usize, 60usize)), (2, (97, 40)), (3, (40, 30))] {
+            let mut st = seed;
+            let mut next = move || {
+                st ^= st << 13;
+                st ^= st >> 7;
+                st ^= st << 17;
+                st
+            };
+            let l: Vec<u8> = (0..w * h)
+                .map(|i| {
+                    let v = next();
+                    if (i / 3) % 4 == 0 {
+                        100
+                    } else {
+                        (v % 256) as u8
+                    }
+                })
+                .collect();
+            let mut rimg = vec![0u8; w * h];
+            for y in 0..h {
+                let d = 5 + y % 13;
+                for x in 0..w {
+                    rimg[y * w + x] = if x + d < w {
+                        l[y * w + x + d]
+                    } else {
+                        (next() % 256) as u8
+                    };
+                }
+            }
+            let (li, ri) = (
+                Prepared::new(GrayImage::contiguous(&l, w, h).unwrap()),
+                Prepared::new(GrayImage::contiguous(&rimg, w, h).unwrap()),
+            );
+            let corners: Vec<Corner> = (0..h)
+                .step_by(3)
+                .flat_map(|y| (0..w).step_by(7).map(move |x| (x, y)))
+                .map(|(x, y)| Corner {
+                    x,
+                    y,
+                    u: x as f64 + 0.25,
+                    v: y as f64 - 0.125,
+                    score: 1.0,
+                })
+                .collect();
+            for (r, dmax) in [(4, 160), (1, 20), (3, 9), (10, 40), (2, 2)] {
+                let p = StereoParams {
+                    patch_radius: r,
+                    max_disparity: dmax,
+                    min_zncc: 0.3,
+                    ..Default::default()
+                };
+                let a = match_corners(&li, &ri, &corners, &p);
+                let b = reference_match_corners(&li, &ri, &corners, &p);
+                assert!(
+                    a.iter().flatten().count() > 3 || w < 50 || r > 4 || dmax < 18,
+                    "r {r}: few matches"
+                );
+                assert_eq!(a, b, "{w}x{h}, r {r}, dmax {dmax}");
+            }
+        }
+    }
 
     /// A random texture and the same texture shifted left by `d` pixels (a fronto-parallel plane).
     fn pair(w: usize, h: usize, d: f64) -> (Vec<u8>, Vec<u8>) {
