@@ -250,6 +250,20 @@ fn bench(c: &mut Criterion) {
             BatchSize::PerIteration,
         )
     });
+    group.bench_function("whole_pair_one_thread", |b| {
+        b.iter_batched(
+            || {
+                let mut vme = process_all();
+                vme.set_threads(1);
+                vme
+            },
+            |mut vme| {
+                let e = vme.process(1.0, &l2, &r2).expect("pair");
+                (vme, e)
+            },
+            BatchSize::PerIteration,
+        )
+    });
     group.finish();
 }
 

@@ -10,10 +10,10 @@
 //! the next motion spans the gap (its `t0` says from when).
 
 use super::camera::StereoCamera;
-use super::features::{detect, DetectorParams};
+use super::features::{Corner, Detector, DetectorParams};
 use super::image::Integral;
 use super::motion::{estimate_motion, Motion, MotionParams};
-use super::stereo::{match_corners, Prepared, StereoParams};
+use super::stereo::{Matcher, Prepared, StereoParams};
 use super::track::{match_frames, TrackParams};
 use super::{check_param, GrayImage, VisionError};
 use crate::geometry::{so3_exp, so3_log};
@@ -173,6 +173,19 @@ struct Frame {
     track_len: Vec<u32>,
 }
 
+/// The buffers of the per-pair stages, kept from one pair to the next (no allocation per pair
+/// once the sizes are reached).
+#[derive(Default)]
+struct Work {
+    detector: Detector,
+    matchers: [Matcher; 2],
+    corners: Vec<Corner>,
+    stereo: [Vec<Option<[f64; 3]>>; 2],
+    /// Integral images and left-image copies of frames gone, to be refilled.
+    integrals: Vec<Integral>,
+    lefts: Vec<Vec<u8>>,
+}
+
 /// The online estimator. Feed it rectified pairs in time order with [`StereoVme::process`].
 pub struct StereoVme {
     camera: StereoCamera,
@@ -180,17 +193,33 @@ pub struct StereoVme {
     prev: Option<Frame>,
     /// The last motion and the time it spanned, for predicting where corners go.
     last: Option<(Matrix3<f64>, Vector3<f64>, f64)>,
+    /// Threads of the per-pair stages (1 or 2); the results do not depend on it.
+    threads: usize,
+    work: Work,
 }
 
 impl StereoVme {
     pub fn new(camera: StereoCamera, params: VmeParams) -> Result<Self, VisionError> {
         params.validate()?;
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(2));
         Ok(StereoVme {
             camera,
             params,
             prev: None,
             last: None,
+            threads,
+            work: Work::default(),
         })
+    }
+
+    /// The threads the per-pair stages use: 2 by default on a machine with two cores or more, 1
+    /// otherwise; `n` is clamped to 1..=2. The estimates are the same for any count.
+    pub fn set_threads(&mut self, n: usize) {
+        self.threads = n.clamp(1, 2);
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 
     pub fn camera(&self) -> &StereoCamera {
@@ -247,23 +276,71 @@ impl StereoVme {
             }
         }
         let pr = &self.params;
-        let corners = detect(left, &pr.detector);
-        let lp = Prepared::new(*left);
-        let rp = Prepared::new(*right);
-        let stereo = match_corners(&lp, &rp, &corners, &pr.stereo);
+        let work = &mut self.work;
+        let two = self.threads >= 2;
+        // Detection in the left image; meanwhile (on a second thread) both integral images.
+        let (mut li, mut ri) = (
+            work.integrals.pop().unwrap_or_default(),
+            work.integrals.pop().unwrap_or_default(),
+        );
+        let mut left_copy = work.lefts.pop().unwrap_or_default();
+        left_copy.clear();
+        {
+            let copy_and_integrate = |li: &mut Integral, ri: &mut Integral, copy: &mut Vec<u8>| {
+                li.compute(left);
+                ri.compute(right);
+                for y in 0..cam.height {
+                    copy.extend_from_slice(left.row(y));
+                }
+            };
+            let (detector, corners) = (&mut work.detector, &mut work.corners);
+            if two {
+                std::thread::scope(|s| {
+                    s.spawn(|| copy_and_integrate(&mut li, &mut ri, &mut left_copy));
+                    detector.detect_into(left, &pr.detector, corners);
+                });
+            } else {
+                detector.detect_into(left, &pr.detector, corners);
+                copy_and_integrate(&mut li, &mut ri, &mut left_copy);
+            }
+        }
+        let lp = Prepared {
+            img: *left,
+            integral: li,
+        };
+        let rp = Prepared {
+            img: *right,
+            integral: ri,
+        };
+        // Stereo matching, the corners in two halves on two threads.
+        let corners = &work.corners;
+        {
+            let [m0, m1] = &mut work.matchers;
+            let [s0, s1] = &mut work.stereo;
+            if two && corners.len() >= 32 {
+                let (c0, c1) = corners.split_at(corners.len() / 2);
+                std::thread::scope(|s| {
+                    s.spawn(|| m1.match_into(&lp, &rp, c1, &pr.stereo, s1));
+                    m0.match_into(&lp, &rp, c0, &pr.stereo, s0);
+                });
+            } else {
+                m0.match_into(&lp, &rp, corners, &pr.stereo, s0);
+                s1.clear();
+            }
+        }
+        work.integrals.push(rp.integral);
         let mut pts = Vec::new();
         let mut obs = Vec::new();
-        for (c, o) in corners.iter().zip(&stereo) {
+        for (c, o) in corners
+            .iter()
+            .zip(work.stereo[0].iter().chain(&work.stereo[1]))
+        {
             if let Some(o) = o {
                 pts.push((c.x, c.y));
                 obs.push(*o);
             }
         }
         let (n_features, n_stereo) = (corners.len(), pts.len());
-        let mut left_copy = Vec::with_capacity(cam.width * cam.height);
-        for y in 0..cam.height {
-            left_copy.extend_from_slice(left.row(y));
-        }
         let Some(mut prev) = self.prev.take() else {
             let n = pts.len();
             self.prev = Some(Frame {
@@ -413,6 +490,8 @@ impl StereoVme {
             e.reason
                 .push_str("; the previous frame stays the reference");
             self.prev = Some(prev);
+            self.work.integrals.push(lp.integral);
+            self.work.lefts.push(left_copy);
             return Ok(e);
         }
         self.last = if m.ok {
@@ -420,6 +499,8 @@ impl StereoVme {
         } else {
             None
         };
+        self.work.integrals.push(std::mem::take(&mut prev.integral));
+        self.work.lefts.push(std::mem::take(&mut prev.left));
         self.prev = Some(Frame {
             t,
             index: prev.index + 1,
@@ -526,6 +607,28 @@ mod tests {
                 assert!(e.reliable, "{}", e.reason);
             }
             prev = tx;
+        }
+    }
+
+    #[test]
+    fn one_thread_and_two_give_the_same_estimates() {
+        let tex = texture();
+        let mut one = StereoVme::new(cam(), VmeParams::default()).unwrap();
+        one.set_threads(1);
+        let mut two = StereoVme::new(cam(), VmeParams::default()).unwrap();
+        two.set_threads(2);
+        assert_eq!((one.threads(), two.threads()), (1, 2));
+        let black = (vec![0u8; W * H], vec![0u8; W * H]);
+        for (k, tx) in [0.0, 0.02, -1.0, 0.045, 0.07].into_iter().enumerate() {
+            let p = if tx < 0.0 {
+                black.clone()
+            } else {
+                pair(&tex, tx)
+            };
+            let (a, b) = (feed(&mut one, k as f64, &p), feed(&mut two, k as f64, &p));
+            // (Debug prints every f64 to the bit, and NaN like NaN)
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "pair {k}");
+            assert!(k == 0 || tx < 0.0 || a.ok, "{}", a.reason);
         }
     }
 
