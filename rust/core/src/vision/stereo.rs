@@ -97,6 +97,7 @@ pub(crate) fn stats(p: &Prepared<'_>, x: usize, y: usize, r: usize) -> (i64, i64
 
 /// ZNCC between the patch of `a` at `(xa, ya)` and the patch of `b` at `(xb, yb)`; both inside
 /// their images. `sa` are `a`'s patch statistics. Returns -1 for a flat patch.
+#[cfg(test)]
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn zncc(
