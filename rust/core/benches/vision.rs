@@ -250,11 +250,11 @@ fn bench(c: &mut Criterion) {
             BatchSize::PerIteration,
         )
     });
-    group.bench_function("whole_pair_one_thread", |b| {
+    group.bench_function("whole_pair_two_threads", |b| {
         b.iter_batched(
             || {
                 let mut vme = process_all();
-                vme.set_threads(1);
+                vme.set_threads(2);
                 vme
             },
             |mut vme| {

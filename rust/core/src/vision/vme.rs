@@ -193,7 +193,7 @@ pub struct StereoVme {
     prev: Option<Frame>,
     /// The last motion and the time it spanned, for predicting where corners go.
     last: Option<(Matrix3<f64>, Vector3<f64>, f64)>,
-    /// Threads of the per-pair stages (1 or 2); the results do not depend on it.
+    /// Threads of the per-pair stages (1 or 2, see `set_threads`); the results do not depend on it.
     threads: usize,
     work: Work,
 }
@@ -201,19 +201,21 @@ pub struct StereoVme {
 impl StereoVme {
     pub fn new(camera: StereoCamera, params: VmeParams) -> Result<Self, VisionError> {
         params.validate()?;
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get().min(2));
         Ok(StereoVme {
             camera,
             params,
             prev: None,
             last: None,
-            threads,
+            threads: 1,
             work: Work::default(),
         })
     }
 
-    /// The threads the per-pair stages use: 2 by default on a machine with two cores or more, 1
-    /// otherwise; `n` is clamped to 1..=2. The estimates are the same for any count.
+    /// The threads the per-pair stages use (`n` clamped to 1..=2; the estimates are the same for
+    /// any count). One by default: on the shared two-core benchmark machine (load 2.5-2.9) the
+    /// second thread made a pair slower and far less steady (side_by_side, alternating runs: 7.4
+    /// and 11.6 ms per pair with two threads, 5.4 and 5.9 ms with one), since each scoped join waits
+    /// for a thread the scheduler may not run for a while; two pay off on an idle machine only.
     pub fn set_threads(&mut self, n: usize) {
         self.threads = n.clamp(1, 2);
     }
