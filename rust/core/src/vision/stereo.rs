@@ -139,6 +139,22 @@ pub(crate) fn textured(s: (i64, i64), r: usize, min_std: f64) -> bool {
     var > min_std * min_std && var > 0.0
 }
 
+/// Zeros after each row of a widened image (so that a 16-lane load may run past the last pixel).
+const PAD: usize = 32;
+
+/// `img` as 16-bit pixels, rows `width + PAD` apart (the padding zero), for the AVX2 dot products.
+fn widen(img: &GrayImage<'_>, out: &mut Vec<i16>) {
+    let (w, h) = (img.width(), img.height());
+    let ws = w + PAD;
+    out.clear();
+    out.resize(ws * h, 0);
+    for y in 0..h {
+        for (o, &p) in out[y * ws..y * ws + w].iter_mut().zip(img.row(y)) {
+            *o = p as i16;
+        }
+    }
+}
+
 /// Lanes of one block of disparities in [`correlations`]: sixteen i32 accumulators (two AVX2
 /// registers) kept in registers over the whole patch.
 const LANES: usize = 16;
@@ -158,6 +174,7 @@ fn correlations<const AVX2: bool>(
     xa: usize,
     sa: (i64, i64),
     b: &Prepared<'_>,
+    bw: &[i16],
     xb0: usize,
     y: usize,
     r: usize,
@@ -172,12 +189,18 @@ fn correlations<const AVX2: bool>(
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
         // SAFETY: AVX2 is only true in `correlations_avx2`, called where the CPU has it.
-        unsafe { block_dots_avx2(a, xa, b, xb0, y, r, dots) }
+        let done = unsafe { block_dots_avx2(a, xa, bw, b.img.width() + PAD, xb0, y, r, dots) };
+        // Fewer than LANES disparities left (a short search): one at a time.
+        single_dots(a, xa, b, xb0, y, r, dots, done);
     } else {
+        let _ = bw;
         block_dots(a, xa, b, xb0, y, r, dots)
     }
     #[cfg(not(target_arch = "x86_64"))]
-    block_dots(a, xa, b, xb0, y, r, dots);
+    {
+        let _ = bw;
+        block_dots(a, xa, b, xb0, y, r, dots);
+    }
     let (top, top_q) = b.integral.rows(y - r);
     let (bot, bot_q) = b.integral.rows(y + r + 1);
     let (lo, hi) = (xb0 - r, xb0 + r + 1);
@@ -273,23 +296,42 @@ fn single_dots(
     }
 }
 
-/// [`block_dots`] with AVX2 multiply-adds of pairs of 16-bit pixels (`vpmaddwd`): per pair of
-/// patch columns, the 16 disparities' pixels of both columns interleaved against the two left
-/// pixels, 32 exact products summed into 16 i32 lanes by two instructions.
+/// [`block_dots`] with AVX2 multiply-adds of pairs of 16-bit pixels (`vpmaddwd`) from the widened
+/// image `bw` (rows `ws` apart): per pair of patch columns two plain loads, 16 pixels from the
+/// even and from the odd column on, each multiply-added against the two left pixels: the even
+/// disparities of the block in one register, the odd ones in the other, no shuffle in the loop.
+/// Returns where the blocks stopped (the rest is for [`single_dots`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
 fn block_dots_avx2(
     a: &Prepared<'_>,
     xa: usize,
-    b: &Prepared<'_>,
+    bw: &[i16],
+    ws: usize,
     xb0: usize,
     y: usize,
     r: usize,
     dots: &mut [i32],
-) {
+) -> usize {
     use std::arch::x86_64::*;
     let count = dots.len();
     let m = 2 * r + 1;
+    // The left patch's pixels as broadcast pairs (column 2j in the low half, 2j + 1 in the high
+    // half, 0 past the last column), once per search.
+    let pairs = m.div_ceil(2);
+    let mut coef = [_mm256_setzero_si256(); 21 * 11];
+    for dy in 0..m {
+        let ra = &a.img.row(y + dy - r)[xa - r..xa - r + m];
+        for j in 0..pairs {
+            let hi = if 2 * j + 1 < m {
+                ra[2 * j + 1] as i32
+            } else {
+                0
+            };
+            coef[dy * pairs + j] = _mm256_set1_epi32(ra[2 * j] as i32 | (hi << 16));
+        }
+    }
     let mut k0 = 0;
     while k0 < count {
         let k = if k0 + LANES <= count {
@@ -299,30 +341,25 @@ fn block_dots_avx2(
         } else {
             break;
         };
-        let (mut lo, mut hi) = (_mm256_setzero_si256(), _mm256_setzero_si256());
+        // Sixteen 16-bit pixels from column 2j (2j + 1) on: multiply-added in pairs against
+        // (column 2j, column 2j + 1) of the left patch, lane i is disparity k + 2i (k + 2i + 1).
+        let (mut even, mut odd) = (_mm256_setzero_si256(), _mm256_setzero_si256());
         for dy in 0..m {
-            let ra = &a.img.row(y + dy - r)[xa - r..xa - r + m];
-            let rb = &b.img.row(y + dy - r)[xb0 - r + k..];
-            let load = |dx: usize| {
-                let q: &[u8; LANES] = rb[dx..dx + LANES].try_into().unwrap();
-                // SAFETY: `q` is 16 readable bytes; an unaligned load.
-                _mm256_cvtepu8_epi16(unsafe { _mm_loadu_si128(q.as_ptr() as *const __m128i) })
+            let base = (y + dy - r) * ws + xb0 - r + k;
+            let row = &bw[base..base + 2 * pairs + LANES];
+            let load = |o: usize| {
+                let q: &[i16; LANES] = row[o..o + LANES].try_into().unwrap();
+                // SAFETY: `q` is 16 readable i16; an unaligned load.
+                unsafe { _mm256_loadu_si256(q.as_ptr() as *const __m256i) }
             };
-            let mut dx = 0;
-            while dx < m {
-                let q0 = load(dx);
-                let (q1, c) = if dx + 1 < m {
-                    (load(dx + 1), (ra[dx] as i32) | ((ra[dx + 1] as i32) << 16))
-                } else {
-                    (_mm256_setzero_si256(), ra[dx] as i32)
-                };
-                let c = _mm256_set1_epi32(c);
-                lo = _mm256_add_epi32(lo, _mm256_madd_epi16(_mm256_unpacklo_epi16(q0, q1), c));
-                hi = _mm256_add_epi32(hi, _mm256_madd_epi16(_mm256_unpackhi_epi16(q0, q1), c));
-                dx += 2;
+            for (j, &c) in coef[dy * pairs..(dy + 1) * pairs].iter().enumerate() {
+                even = _mm256_add_epi32(even, _mm256_madd_epi16(load(2 * j), c));
+                odd = _mm256_add_epi32(odd, _mm256_madd_epi16(load(2 * j + 1), c));
             }
         }
-        // lo holds disparities 0-3 and 8-11 of the block, hi 4-7 and 12-15 (in-lane unpacks).
+        // Interleave: (e0 o0 e1 o1 | e4 o4 e5 o5) and (e2 o2 e3 o3 | e6 o6 e7 o7), then the halves.
+        let lo = _mm256_unpacklo_epi32(even, odd);
+        let hi = _mm256_unpackhi_epi32(even, odd);
         let first = _mm256_permute2x128_si256(lo, hi, 0x20);
         let second = _mm256_permute2x128_si256(lo, hi, 0x31);
         let out: &mut [i32; LANES] = (&mut dots[k..k + LANES]).try_into().unwrap();
@@ -333,7 +370,7 @@ fn block_dots_avx2(
         }
         k0 = k + LANES;
     }
-    single_dots(a, xa, b, xb0, y, r, dots, k0);
+    k0
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -344,13 +381,14 @@ fn correlations_avx2(
     xa: usize,
     sa: (i64, i64),
     b: &Prepared<'_>,
+    bw: &[i16],
     xb0: usize,
     y: usize,
     r: usize,
     out: &mut [f64],
     dots: &mut Vec<i32>,
 ) {
-    correlations::<true>(a, xa, sa, b, xb0, y, r, out, dots)
+    correlations::<true>(a, xa, sa, b, bw, xb0, y, r, out, dots)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -359,6 +397,7 @@ fn correlations_dispatch(
     xa: usize,
     sa: (i64, i64),
     b: &Prepared<'_>,
+    bw: &[i16],
     xb0: usize,
     y: usize,
     r: usize,
@@ -369,36 +408,57 @@ fn correlations_dispatch(
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has the features the function is compiled for (checked just above).
-            return unsafe { correlations_avx2(a, xa, sa, b, xb0, y, r, out, dots) };
+            return unsafe { correlations_avx2(a, xa, sa, b, bw, xb0, y, r, out, dots) };
         }
     }
-    correlations::<false>(a, xa, sa, b, xb0, y, r, out, dots)
+    correlations::<false>(a, xa, sa, b, bw, xb0, y, r, out, dots)
 }
 
 /// The buffers of the stereo search, kept from one pair to the next.
 #[derive(Default)]
 pub struct Matcher {
     costs: Vec<f64>,
-    back: Vec<f64>,
-    by_k: Vec<f64>,
     dots: Vec<i32>,
+    /// The pair as 16-bit pixels (left, right), for the AVX2 dot products.
+    wide: [Vec<i16>; 2],
+}
+
+/// The largest of `v` (no NaN in it), in eight independent lanes (`maxpd`).
+#[inline]
+fn largest(v: &[f64]) -> f64 {
+    let mut acc = [f64::NEG_INFINITY; 8];
+    let mut blocks = v.chunks_exact(8);
+    for b in &mut blocks {
+        for l in 0..8 {
+            acc[l] = if b[l] > acc[l] { b[l] } else { acc[l] };
+        }
+    }
+    for &x in blocks.remainder() {
+        acc[0] = if x > acc[0] { x } else { acc[0] };
+    }
+    acc.iter()
+        .fold(f64::NEG_INFINITY, |m, &x| if x > m { x } else { m })
 }
 
 /// The ZNCC of the patch of `a` at `(x, y)` against the patches of `b` along the same row, at
 /// disparities `0..=dmax` in the direction `sign` (-1: b is the right image, to the left of x).
-/// Returns the best disparity (the last of equal maxima); `costs[d]` holds every correlation.
+/// Returns the best disparity (the last of equal maxima), `dmax`, and the correlations at the best
+/// disparity - 1, itself and + 1 (NaN beyond the range).
+///
+/// The correlations are finite, never NaN nor -0 (a zero numerator gives +0), so the largest by
+/// `==` and `>` is the largest by `total_cmp`, as before.
 #[allow(clippy::too_many_arguments)]
 fn search_row(
     a: &Prepared<'_>,
     b: &Prepared<'_>,
+    bw: &[i16],
     x: usize,
     y: usize,
     sign: isize,
     p: &StereoParams,
     costs: &mut Vec<f64>,
-    by_k: &mut Vec<f64>,
     dots: &mut Vec<i32>,
-) -> Option<usize> {
+) -> Option<(usize, usize, [f64; 3])> {
     let r = p.patch_radius;
     let w = b.img.width();
     let dmax = if sign < 0 {
@@ -407,27 +467,21 @@ fn search_row(
         p.max_disparity.min((w - 1 - r).checked_sub(x)?)
     };
     let sa = stats(a, x, y, r);
-    // The leftmost patch of b searched, and where disparity d sits: k = d (sign > 0) or dmax - d.
+    // The leftmost patch of b searched; disparity d sits at k = d (sign > 0) or dmax - d.
     let xb0 = if sign < 0 { x - dmax } else { x };
     costs.clear();
     costs.resize(dmax + 1, 0.0);
+    correlations_dispatch(a, x, sa, b, bw, xb0, y, r, costs, dots);
+    let top = largest(costs);
+    let at = |k: Option<usize>| k.filter(|&k| k <= dmax).map_or(f64::NAN, |k| costs[k]);
     if sign < 0 {
-        by_k.clear();
-        by_k.resize(dmax + 1, 0.0);
-        correlations_dispatch(a, x, sa, b, xb0, y, r, by_k, dots);
-        for (c, &v) in costs.iter_mut().zip(by_k.iter().rev()) {
-            *c = v;
-        }
+        // the last maximum in disparity is the first in k
+        let k = costs.iter().position(|&c| c == top)?;
+        Some((dmax - k, dmax, [at(Some(k + 1)), top, at(k.checked_sub(1))]))
     } else {
-        correlations_dispatch(a, x, sa, b, xb0, y, r, costs, dots);
+        let d = costs.iter().rposition(|&c| c == top)?;
+        Some((d, dmax, [at(d.checked_sub(1)), top, at(Some(d + 1))]))
     }
-    let mut best = 0;
-    for (d, c) in costs.iter().enumerate().skip(1) {
-        if c.total_cmp(&costs[best]).is_ge() {
-            best = d;
-        }
-    }
-    Some(best)
 }
 
 /// The stereo observation `[u_left, u_right, v]` of each corner, or None where it has no
@@ -455,13 +509,30 @@ impl Matcher {
         out: &mut Vec<Option<[f64; 3]>>,
     ) {
         out.clear();
-        out.extend(corners.iter().map(|c| self.one(left, right, c, p)));
+        let avx2 = {
+            #[cfg(target_arch = "x86_64")]
+            {
+                std::arch::is_x86_feature_detected!("avx2")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                false
+            }
+        };
+        let mut wide = std::mem::take(&mut self.wide);
+        if avx2 && !corners.is_empty() {
+            widen(&left.img, &mut wide[0]);
+            widen(&right.img, &mut wide[1]);
+        }
+        out.extend(corners.iter().map(|c| self.one(left, right, &wide, c, p)));
+        self.wide = wide;
     }
 
     fn one(
         &mut self,
         left: &Prepared<'_>,
         right: &Prepared<'_>,
+        wide: &[Vec<i16>; 2],
         c: &Corner,
         p: &StereoParams,
     ) -> Option<[f64; 3]> {
@@ -474,23 +545,18 @@ impl Matcher {
         if !textured(stats(left, x, y, r), r, p.min_patch_std) {
             return None;
         }
-        let Matcher {
-            costs,
-            back,
-            by_k,
-            dots,
-        } = self;
-        let d = search_row(left, right, x, y, -1, p, costs, by_k, dots)?;
-        if d == 0 || d + 1 >= costs.len() || costs[d] < p.min_zncc {
+        let Matcher { costs, dots, .. } = self;
+        let (d, dmax, cd) = search_row(left, right, &wide[1], x, y, -1, p, costs, dots)?;
+        if d == 0 || d >= dmax || cd[1] < p.min_zncc {
             return None;
         }
         // Left-right consistency: the right patch's best match back in the left image.
         let xr = x - d;
-        let d_back = search_row(right, left, xr, y, 1, p, back, by_k, dots)?;
+        let (d_back, _, _) = search_row(right, left, &wide[0], xr, y, 1, p, costs, dots)?;
         if d_back.abs_diff(d) > 1 {
             return None;
         }
-        let disparity = d as f64 + parabola_offset(costs[d - 1], costs[d], costs[d + 1]);
+        let disparity = d as f64 + parabola_offset(cd[0], cd[1], cd[2]);
         if disparity < p.min_disparity {
             return None;
         }
