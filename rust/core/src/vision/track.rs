@@ -98,11 +98,28 @@ pub fn match_frames(
         (w as f64 / cell).ceil() as usize,
         (h as f64 / cell).ceil() as usize,
     );
-    let mut grid: Vec<Vec<usize>> = vec![Vec::new(); ncx * ncy];
+    // The cells as one array (each cell's corners in index order, as pushing them did), with the
+    // positions as floats beside the index, read in order while scanning a cell.
+    let cell_of = |x: usize, y: usize| {
+        let (cx, cy) = ((x as f64 / cell) as usize, (y as f64 / cell) as usize);
+        cy.min(ncy - 1) * ncx + cx.min(ncx - 1)
+    };
+    let mut start = vec![0usize; ncx * ncy + 1];
+    for &(x, y) in curr {
+        if inside(x, y) {
+            start[cell_of(x, y) + 1] += 1;
+        }
+    }
+    for c in 0..ncx * ncy {
+        start[c + 1] += start[c];
+    }
+    let mut fill = start.clone();
+    let mut entries = vec![(0usize, 0f64, 0f64); start[ncx * ncy]];
     for (j, &(x, y)) in curr.iter().enumerate() {
         if inside(x, y) {
-            let (cx, cy) = ((x as f64 / cell) as usize, (y as f64 / cell) as usize);
-            grid[cy.min(ncy - 1) * ncx + cx.min(ncx - 1)].push(j);
+            let c = cell_of(x, y);
+            entries[fill[c]] = (j, x as f64, y as f64);
+            fill[c] += 1;
         }
     }
     // Every patch once, as 16-bit pixels in rows of `stride` (a multiple of 16), with its sums:
@@ -163,9 +180,9 @@ pub fn match_frames(
         }
         for cy in c0y..=c1y {
             for cx in c0x..=c1x {
-                for &j in &grid[cy * ncx + cx] {
-                    let (xj, yj) = curr[j];
-                    if (xj as f64 - pu).abs() > radius_px || (yj as f64 - pv).abs() > radius_px {
+                let c = cy * ncx + cx;
+                for &(j, xj, yj) in &entries[start[c]..start[c + 1]] {
+                    if (xj - pu).abs() > radius_px || (yj - pv).abs() > radius_px {
                         continue;
                     }
                     let s = zncc(i, sa, j);
