@@ -324,14 +324,24 @@ fn harris3_band(
     b: &mut Band<f32>,
 ) {
     let (w, h) = (img.width(), img.height());
-    out.fill(0.0);
     let m = 3;
     if w <= 2 * m || h <= 2 * m {
+        out.fill(0.0);
         return;
     }
     let (lo, hi) = (ya.max(m), yb.min(h - m));
     if lo >= hi {
+        out.fill(0.0);
         return;
+    }
+    // Zero only what the loop below does not write: the rows outside [lo, hi) and the three
+    // columns at each end of the others.
+    out[..(lo - ya) * w].fill(0.0);
+    out[(hi - ya) * w..].fill(0.0);
+    for y in lo..hi {
+        let row = &mut out[(y - ya) * w..(y - ya + 1) * w];
+        row[..m].fill(0.0);
+        row[w - m..].fill(0.0);
     }
     for c in 0..3 {
         b.hor[c].resize(5 * w, 0.0);

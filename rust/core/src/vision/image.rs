@@ -94,33 +94,42 @@ impl Integral {
         let (w, h) = (img.width(), img.height());
         let w1 = w + 1;
         self.width = w1;
-        self.sum.clear();
-        self.sum.resize(w1 * (h + 1), 0);
-        self.sq.clear();
-        self.sq.resize(w1 * (h + 1), 0);
+        // Every entry but the first row and column is written below: no zeroing of the rest when
+        // the buffers already have the size.
+        let n = w1 * (h + 1);
+        if self.sum.len() != n || self.sq.len() != n {
+            self.sum.clear();
+            self.sum.resize(n, 0);
+            self.sq.clear();
+            self.sq.resize(n, 0);
+        }
+        self.sum[..w1].fill(0);
+        self.sq[..w1].fill(0);
         for y in 0..h {
             let row = img.row(y);
-            // The row's running sums (a dependency chain), then the row above added (vectorised).
+            // The row's running sums (a dependency chain) plus the row above.
             let (above, cur) = self.sum.split_at_mut((y + 1) * w1);
             let (above_q, cur_q) = self.sq.split_at_mut((y + 1) * w1);
+            cur[0] = 0;
+            cur_q[0] = 0;
             let (cur, cur_q) = (&mut cur[1..w1], &mut cur_q[1..w1]);
-            let (mut rs, mut rq) = (0u32, 0u32);
-            for ((o, q), &p) in cur.iter_mut().zip(cur_q.iter_mut()).zip(row) {
-                let p = p as u32;
-                rs = rs.wrapping_add(p);
-                rq = rq.wrapping_add(p * p);
-                *o = rs;
-                *q = rq;
-            }
             let (up, up_q) = (
                 &above[y * w1 + 1..(y + 1) * w1],
                 &above_q[y * w1 + 1..(y + 1) * w1],
             );
-            for (o, &u) in cur.iter_mut().zip(up) {
-                *o = o.wrapping_add(u);
-            }
-            for (o, &u) in cur_q.iter_mut().zip(up_q) {
-                *o = o.wrapping_add(u);
+            let (mut rs, mut rq) = (0u32, 0u32);
+            for ((((o, q), &p), &u), &uq) in cur
+                .iter_mut()
+                .zip(cur_q.iter_mut())
+                .zip(row)
+                .zip(up)
+                .zip(up_q)
+            {
+                let p = p as u32;
+                rs = rs.wrapping_add(p);
+                rq = rq.wrapping_add(p * p);
+                *o = rs.wrapping_add(u);
+                *q = rq.wrapping_add(uq);
             }
         }
     }
@@ -144,5 +153,38 @@ impl Integral {
                 .wrapping_sub(v[y1 * w + x0]) as i64
         };
         (corners(&self.sum), corners(&self.sq))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_sums_are_exact_and_buffers_are_reused_cleanly() {
+        let (w, h) = (37usize, 23usize);
+        let mut st = 5u64;
+        let mut px = |_| {
+            st ^= st << 13;
+            st ^= st >> 7;
+            st ^= st << 17;
+            st as u8
+        };
+        let a: Vec<u8> = (0..w * h).map(&mut px).collect();
+        let b: Vec<u8> = (0..w * h).map(&mut px).collect();
+        let mut integral = Integral::new(&GrayImage::contiguous(&b, w, h).unwrap());
+        // recomputed over the same buffers for another image, then checked against plain sums
+        integral.compute(&GrayImage::contiguous(&a, w, h).unwrap());
+        for (x0, y0, x1, y1) in [(0, 0, w, h), (3, 4, 12, 13), (10, 0, 11, 1), (0, 5, 7, 23)] {
+            let (mut s, mut q) = (0i64, 0i64);
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let p = a[y * w + x] as i64;
+                    s += p;
+                    q += p * p;
+                }
+            }
+            assert_eq!(integral.box_stats(x0, y0, x1, y1), (s, q));
+        }
     }
 }

@@ -146,8 +146,11 @@ const PAD: usize = 32;
 fn widen(img: &GrayImage<'_>, out: &mut Vec<i16>) {
     let (w, h) = (img.width(), img.height());
     let ws = w + PAD;
-    out.clear();
-    out.resize(ws * h, 0);
+    // The padding stays zero (never written); the pixels are all rewritten.
+    if out.len() != ws * h {
+        out.clear();
+        out.resize(ws * h, 0);
+    }
     for y in 0..h {
         for (o, &p) in out[y * ws..y * ws + w].iter_mut().zip(img.row(y)) {
             *o = p as i16;
