@@ -16,7 +16,7 @@ mod common;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use solero_core::vision::features::{detect, harris_response};
+use solero_core::vision::features::{detect, harris_response, Detector};
 use solero_core::vision::stereo::{match_corners, Prepared};
 use solero_core::vision::track::match_frames;
 use solero_core::vision::{estimate_motion, GrayImage, StereoCamera, StereoVme, VmeParams};
@@ -210,6 +210,14 @@ fn bench(c: &mut Criterion) {
     group.bench_function("detect", |b| {
         b.iter(|| detect(black_box(&l2), &params.detector))
     });
+    let mut detector = Detector::default();
+    let mut found = Vec::new();
+    group.bench_function("detect_buffers_kept", |b| {
+        b.iter(|| {
+            detector.detect_into(black_box(&l2), &params.detector, &mut found);
+            found.len()
+        })
+    });
     group.bench_function("integral_images_pair", |b| {
         b.iter(|| (Prepared::new(black_box(l2)), Prepared::new(black_box(r2))))
     });
@@ -235,6 +243,20 @@ fn bench(c: &mut Criterion) {
     group.bench_function("whole_pair", |b| {
         b.iter_batched(
             process_all,
+            |mut vme| {
+                let e = vme.process(1.0, &l2, &r2).expect("pair");
+                (vme, e)
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    group.bench_function("whole_pair_two_threads", |b| {
+        b.iter_batched(
+            || {
+                let mut vme = process_all();
+                vme.set_threads(2);
+                vme
+            },
             |mut vme| {
                 let e = vme.process(1.0, &l2, &r2).expect("pair");
                 (vme, e)
