@@ -167,7 +167,7 @@ def test_the_x_gap_grows_with_every_higher_sharp_edge(sharp_edges):
     """The paper's Fig. 3 claim in full. At the 5 ms physics step (issue #18) the x gap at the 13 cm
     block is 120.0 mm against 109.0 mm at 11.6 cm, so it holds; at the 2 ms step it was 112.3 against
     113.4 mm (an xfail then). Marginal either way: moving the block by 0-8 mm spreads the 13 cm gap
-    over 111-116 mm at 2 ms and 114-121 mm at 5 ms (NOTES-simspeed.md), as wide as the difference."""
+    over 111-116 mm at 2 ms and 114-121 mm at 5 ms (docs/notes/NOTES-simspeed.md), as wide as the difference."""
     claim = sharp_edges.claims[0]
     assert claim.holds, claim.measured
 

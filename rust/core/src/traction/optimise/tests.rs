@@ -254,7 +254,7 @@ fn settings_are_validated() {
 
 /// On these states the simplex's vertex and clarabel's interior point give the same torques, not
 /// only the same ratio (the refine stage's optimum is unique there; on a climbing run 77 of 1301
-/// solves differed by 1e-5 to 1.4e-3 N·m, see NOTES-lp.md).
+/// solves differed by 1e-5 to 1.4e-3 N·m, see docs/notes/NOTES-lp.md).
 #[test]
 fn the_torques_match_clarabel_not_only_the_ratio() {
     let mut seed = 7u64;
