@@ -22,8 +22,8 @@ use super::{check_param, VisionError};
 use crate::evaluate::align::umeyama;
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
-/// A RANSAC hypothesis: inlier indices, cost, rotation, translation.
-type Hypothesis = (Vec<usize>, f64, Matrix3<f64>, Vector3<f64>);
+/// A RANSAC hypothesis: inlier count, cost, rotation, translation.
+type Hypothesis = (usize, f64, Matrix3<f64>, Vector3<f64>);
 
 /// Settings of the motion stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -164,41 +164,74 @@ impl SplitMix {
         ((self.next() >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n
     }
 }
-/// Squared Mahalanobis distances of the points under `a_from_b` = (r, t): the discrepancy
-/// `e = X_a - (R X_b + t)` of the two triangulations, weighted by `(Σ_a + R Σ_b Rᵀ)⁻¹` from the
-/// stereo error model (χ² with 3 degrees of freedom for an inlier). Points whose transfer falls
-/// behind camera a get infinity.
-fn classify(
-    r: &Matrix3<f64>,
-    t: &Vector3<f64>,
-    pa: &[Vector3<f64>],
-    pb: &[Vector3<f64>],
-    ca: &[Matrix3<f64>],
-    cb: &[Matrix3<f64>],
+/// The triangulations of the usable points in both frames and their stereo covariances, with
+/// `bound[k] = thr² (tr Σ_a + tr Σ_b)`: the largest eigenvalue of `Σ_a + R Σ_b Rᵀ` is at most its
+/// trace, which does not depend on `R`, so `|e|² > bound[k]` proves the Mahalanobis distance above
+/// the threshold without inverting anything.
+struct Points {
+    pa: Vec<Vector3<f64>>,
+    pb: Vec<Vector3<f64>>,
+    ca: Vec<Matrix3<f64>>,
+    cb: Vec<Matrix3<f64>>,
+    bound: Vec<f64>,
     thr2: f64,
-) -> (Vec<usize>, f64) {
-    let mut inl = Vec::new();
-    let mut cost = 0.0;
-    for k in 0..pa.len() {
-        let y = r * pb[k] + t;
-        let d2 = if y.z > 0.0 {
-            let e = pa[k] - y;
-            match (ca[k] + r * cb[k] * r.transpose()).try_inverse() {
-                Some(m) => (e.transpose() * m * e)[(0, 0)],
-                None => f64::INFINITY,
-            }
-        } else {
-            f64::INFINITY
-        };
-        if d2 <= thr2 {
-            inl.push(k);
-            cost += d2;
-        } else {
-            cost += thr2;
-        }
-    }
-    (inl, cost)
 }
+
+impl Points {
+    /// Squared Mahalanobis distance of point `k` under `a_from_b` = (r, t): the discrepancy
+    /// `e = X_a - (R X_b + t)` of the two triangulations, weighted by `(Σ_a + R Σ_b Rᵀ)⁻¹` from the
+    /// stereo error model (χ² with 3 degrees of freedom for an inlier). Infinity for a point whose
+    /// transfer falls behind camera a; any value above `thr²` (without computing it exactly) for a
+    /// point that the trace bound already rejects.
+    #[inline]
+    fn distance2(&self, k: usize, r: &Matrix3<f64>, t: &Vector3<f64>) -> f64 {
+        let y = r * self.pb[k] + t;
+        if y.z <= 0.0 {
+            return f64::INFINITY;
+        }
+        let e = self.pa[k] - y;
+        if e.norm_squared() > self.bound[k] {
+            return f64::INFINITY;
+        }
+        let m = self.ca[k] + r * self.cb[k] * r.transpose();
+        // eᵀ m⁻¹ e = eᵀ adj(m) e / det(m), m symmetric.
+        let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+        let (d, f, i) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+        let (c00, c01, c02) = (d * i - f * f, c * f - b * i, b * f - c * d);
+        let (c11, c12, c22) = (a * i - c * c, b * c - a * f, a * d - b * b);
+        let det = a * c00 + b * c01 + c * c02;
+        if det == 0.0 {
+            return f64::INFINITY;
+        }
+        let q = e.x * (c00 * e.x + c01 * e.y + c02 * e.z)
+            + e.y * (c01 * e.x + c11 * e.y + c12 * e.z)
+            + e.z * (c02 * e.x + c12 * e.y + c22 * e.z);
+        q / det
+    }
+
+    /// The number of inliers and the truncated cost `Σ min(d², thr²)` under (r, t).
+    fn score(&self, r: &Matrix3<f64>, t: &Vector3<f64>) -> (usize, f64) {
+        let (mut count, mut cost) = (0usize, 0.0);
+        for k in 0..self.pa.len() {
+            let d2 = self.distance2(k, r, t);
+            if d2 <= self.thr2 {
+                count += 1;
+                cost += d2;
+            } else {
+                cost += self.thr2;
+            }
+        }
+        (count, cost)
+    }
+
+    /// The indices of the inliers under (r, t).
+    fn inliers(&self, r: &Matrix3<f64>, t: &Vector3<f64>) -> Vec<usize> {
+        (0..self.pa.len())
+            .filter(|&k| self.distance2(k, r, t) <= self.thr2)
+            .collect()
+    }
+}
+
 /// The motion `a_from_b` from `obs_a[i]` and `obs_b[i]`, rows `[u_left, u_right, v]` of the same
 /// point `i` in frames a and b; robust to outlying rows.
 ///
@@ -230,8 +263,16 @@ pub fn estimate_motion(
             got: format!("NaN or infinity in row {}", i % n.max(1)),
         });
     }
+    let thr2 = p.inlier_threshold_sigma * p.inlier_threshold_sigma;
     let mut valid = Vec::new();
-    let (mut pa, mut pb, mut ca, mut cb) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut pts = Points {
+        pa: Vec::with_capacity(n),
+        pb: Vec::with_capacity(n),
+        ca: Vec::with_capacity(n),
+        cb: Vec::with_capacity(n),
+        bound: Vec::with_capacity(n),
+        thr2,
+    };
     for i in 0..n {
         if let (Some(a), Some(b), Some(sa), Some(sb)) = (
             cam.triangulate(&obs_a[i], p.min_disparity),
@@ -240,13 +281,14 @@ pub fn estimate_motion(
             cam.point_covariance(&obs_b[i], p.pixel_sigma),
         ) {
             valid.push(i);
-            pa.push(a);
-            pb.push(b);
-            ca.push(sa);
-            cb.push(sb);
+            pts.pa.push(a);
+            pts.pb.push(b);
+            pts.bound.push(thr2 * (sa.trace() + sb.trace()));
+            pts.ca.push(sa);
+            pts.cb.push(sb);
         }
     }
-    let thr2 = p.inlier_threshold_sigma * p.inlier_threshold_sigma;
+    let (pa, pb) = (&pts.pa, &pts.pb);
     let nv = valid.len();
     if nv < p.min_points {
         return Ok(Motion::failed(
@@ -284,13 +326,13 @@ pub fn estimate_motion(
         let Ok(sim) = umeyama(&[b0, b1, b2], &[pa[i0], pa[i1], pa[i2]], false) else {
             continue;
         };
-        let (inl, cost) = classify(&sim.rotation, &sim.translation, &pa, &pb, &ca, &cb, thr2);
+        let (count, cost) = pts.score(&sim.rotation, &sim.translation);
         let better = match &best {
             None => true,
-            Some((bi, bc, _, _)) => inl.len() > bi.len() || (inl.len() == bi.len() && cost < *bc),
+            Some((bn, bc, _, _)) => count > *bn || (count == *bn && cost < *bc),
         };
         if better {
-            let w = inl.len() as f64 / nv as f64;
+            let w = count as f64 / nv as f64;
             if w > 0.0 {
                 let den = (1.0 - w.powi(3)).max(1e-12).ln();
                 needed = if den < 0.0 {
@@ -299,16 +341,17 @@ pub fn estimate_motion(
                     needed
                 };
             }
-            best = Some((inl, cost, sim.rotation, sim.translation));
+            best = Some((count, cost, sim.rotation, sim.translation));
         }
     }
-    let Some((mut inl, _, mut r, mut t)) = best else {
+    let Some((_, _, mut r, mut t)) = best else {
         return Ok(Motion::failed(
             n,
             nv,
             "degenerate geometry: every sample of three points was (nearly) collinear".into(),
         ));
     };
+    let mut inl = pts.inliers(&r, &t);
     // Refine, then re-classify: a point must agree in 3D under the refined motion (Mahalanobis) and,
     // if it took part in the refinement, fit it: its residual at the optimum, with the point
     // re-estimated, is χ² with 3 degrees of freedom in units of σ². Repeat until the set is stable.
@@ -331,7 +374,7 @@ pub fn estimate_motion(
         for (&k, &e2) in inl.iter().zip(&rf.point_rss) {
             fit[k] = e2 <= thr2 * sigma2;
         }
-        let (agree, _) = classify(&r, &t, &pa, &pb, &ca, &cb, thr2);
+        let agree = pts.inliers(&r, &t);
         let new_inl: Vec<usize> = agree.into_iter().filter(|&k| fit[k]).collect();
         refined = Some((inl.clone(), rf));
         if new_inl == inl {
