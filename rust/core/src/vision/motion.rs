@@ -174,19 +174,40 @@ struct Points {
     ca: Vec<Matrix3<f64>>,
     cb: Vec<Matrix3<f64>>,
     bound: Vec<f64>,
+    /// Frame a's observations of the points and the camera, for the image-space gate.
+    oa: Vec<[f64; 3]>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    baseline: f64,
     thr2: f64,
+    /// `2 thr² σ²`: the transfer `π(R X_b + t)` must land this close to frame a's observation
+    /// (px², summed over `u_left, u_right, v`; both frames' noise, hence the 2).
+    gate2: f64,
 }
 
 impl Points {
     /// Squared Mahalanobis distance of point `k` under `a_from_b` = (r, t): the discrepancy
     /// `e = X_a - (R X_b + t)` of the two triangulations, weighted by `(Σ_a + R Σ_b Rᵀ)⁻¹` from the
     /// stereo error model (χ² with 3 degrees of freedom for an inlier). Infinity for a point whose
-    /// transfer falls behind camera a; any value above `thr²` (without computing it exactly) for a
-    /// point that the trace bound already rejects.
+    /// transfer falls behind camera a or lands farther than the gate from frame a's observation
+    /// (the first-order 3D test alone lets far false matches through: at a disparity of 1-2 px the
+    /// depth variance is so large that a wrong far point "agrees" in 3D while its disparity is off
+    /// by many pixels); any value above `thr²` (without computing it exactly) for a point that the
+    /// trace bound already rejects.
     #[inline]
     fn distance2(&self, k: usize, r: &Matrix3<f64>, t: &Vector3<f64>) -> f64 {
         let y = r * self.pb[k] + t;
-        if y.z <= 0.0 {
+        if y.z <= 1e-9 {
+            return f64::INFINITY;
+        }
+        let iz = 1.0 / y.z;
+        let o = &self.oa[k];
+        let (ul, v) = (self.fx * y.x * iz + self.cx, self.fy * y.y * iz + self.cy);
+        let ur = ul - self.fx * self.baseline * iz;
+        let g = (o[0] - ul) * (o[0] - ul) + (o[1] - ur) * (o[1] - ur) + (o[2] - v) * (o[2] - v);
+        if g > self.gate2 {
             return f64::INFINITY;
         }
         let e = self.pa[k] - y;
@@ -271,7 +292,14 @@ pub fn estimate_motion(
         ca: Vec::with_capacity(n),
         cb: Vec::with_capacity(n),
         bound: Vec::with_capacity(n),
+        oa: Vec::with_capacity(n),
+        fx: cam.fx,
+        fy: cam.fy,
+        cx: cam.cx,
+        cy: cam.cy,
+        baseline: cam.baseline_m,
         thr2,
+        gate2: 2.0 * thr2 * p.pixel_sigma * p.pixel_sigma,
     };
     for i in 0..n {
         if let (Some(a), Some(b), Some(sa), Some(sb)) = (
@@ -284,6 +312,7 @@ pub fn estimate_motion(
             pts.pa.push(a);
             pts.pb.push(b);
             pts.bound.push(thr2 * (sa.trace() + sb.trace()));
+            pts.oa.push(obs_a[i]);
             pts.ca.push(sa);
             pts.cb.push(sb);
         }
@@ -357,12 +386,15 @@ pub fn estimate_motion(
     // re-estimated, is χ² with 3 degrees of freedom in units of σ². Repeat until the set is stable.
     let sigma2 = p.pixel_sigma * p.pixel_sigma;
     let mut refined = None;
+    // Each round starts from the points the previous one refined (the triangulations of frame b
+    // for the points new to the set).
+    let mut xcur = pb.clone();
     for _round in 0..4 {
         if inl.len() < p.min_points {
             refined = None;
             break;
         }
-        let xb: Vec<Vector3<f64>> = inl.iter().map(|&k| pb[k]).collect();
+        let xb: Vec<Vector3<f64>> = inl.iter().map(|&k| xcur[k]).collect();
         let oa: Vec<[f64; 3]> = inl.iter().map(|&k| obs_a[valid[k]]).collect();
         let ob: Vec<[f64; 3]> = inl.iter().map(|&k| obs_b[valid[k]]).collect();
         let Some(rf) = refine(cam, r, t, &xb, &oa, &ob, p.refine_iterations) else {
@@ -370,6 +402,9 @@ pub fn estimate_motion(
         };
         r = rf.r;
         t = rf.t;
+        for (&k, x) in inl.iter().zip(&rf.x) {
+            xcur[k] = *x;
+        }
         let mut fit = vec![true; nv];
         for (&k, &e2) in inl.iter().zip(&rf.point_rss) {
             fit[k] = e2 <= thr2 * sigma2;

@@ -29,10 +29,18 @@ pub(super) struct Refined {
     pub(super) schur: Matrix6<f64>,
     /// Each point's squared residual (both frames, px²) at the optimum.
     pub(super) point_rss: Vec<f64>,
+    /// The refined points (frame b), to start the next refinement from.
+    pub(super) x: Vec<Vector3<f64>>,
 }
 
-/// Levenberg-Marquardt on the motion and the points (in frame b); returns the motion, the residual
-/// sum of squares (px²) and the Schur complement of the motion at the optimum (unit weights).
+/// Relative decrease of the cost below which Levenberg-Marquardt stops: at that point the step
+/// moves the motion by far less than its standard deviation (the cost is a χ² of hundreds of
+/// degrees of freedom; a change of 1e-7 of it is 1e-7 of a σ² per point).
+const REL_DECREASE: f64 = 1e-7;
+
+/// Levenberg-Marquardt on the motion and the points (in frame b, starting from `xb`); returns the
+/// motion, the residual sum of squares (px²) and the Schur complement of the motion at the optimum
+/// (unit weights).
 pub(super) fn refine(
     cam: &StereoCamera,
     r0: Matrix3<f64>,
@@ -137,7 +145,7 @@ pub(super) fn refine(
                 .collect();
             let c_new = cost(&r_new, &t_new, &x_new);
             if c_new < c {
-                let small = c - c_new <= 1e-12 * c.max(1e-300) || dm.norm() < 1e-14;
+                let small = c - c_new <= REL_DECREASE * c.max(1e-300) || dm.norm() < 1e-14;
                 r = r_new;
                 t = t_new;
                 x = x_new;
@@ -167,5 +175,6 @@ pub(super) fn refine(
         rss: c,
         schur: s,
         point_rss,
+        x,
     })
 }
