@@ -20,7 +20,11 @@ use super::camera::StereoCamera;
 use super::refine::refine;
 use super::{check_param, VisionError};
 use crate::evaluate::align::umeyama;
-use nalgebra::{Matrix3, Matrix6, Vector3};
+use crate::geometry::{hat, so3_exp};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+/// Gauss-Newton steps of the local optimisation of a new best RANSAC hypothesis.
+const LOCAL_STEPS: usize = 2;
 
 /// A RANSAC hypothesis: inlier count, cost, rotation, translation.
 type Hypothesis = (usize, f64, Matrix3<f64>, Vector3<f64>);
@@ -245,6 +249,50 @@ impl Points {
         (count, cost)
     }
 
+    /// Local optimisation of a hypothesis (LO-RANSAC, Chum, Matas & Kittler 2003): Gauss-Newton
+    /// steps on `Σ eᵀ (Σ_a + R Σ_b Rᵀ)⁻¹ e` over the inliers of (r, t), the weights frozen at
+    /// each step. A 3-point sample fits its own three points; on noisy far points it is accurate
+    /// only near them, and its inlier ratio (hence RANSAC's stopping rule) says so. Returns None
+    /// when the normal equations are singular.
+    fn local_fit(
+        &self,
+        inl: &[usize],
+        mut r: Matrix3<f64>,
+        mut t: Vector3<f64>,
+    ) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+        for _ in 0..LOCAL_STEPS {
+            let mut h = Matrix6::<f64>::zeros();
+            let mut g = Vector6::<f64>::zeros();
+            for &k in inl {
+                let rx = r * self.pb[k];
+                let e = self.pa[k] - rx - t;
+                let m = (self.ca[k] + r * self.cb[k] * r.transpose()).try_inverse()?;
+                // e(δt, δθ) = e - δt + [R X_b]x δθ for R = exp([δθ]x) R, t = t + δt.
+                let hx = hat(&rx);
+                let (mh, me) = (m * hx, m * e);
+                let mut blk = h.fixed_view_mut::<3, 3>(0, 0);
+                blk += m;
+                let mut blk = h.fixed_view_mut::<3, 3>(0, 3);
+                blk -= mh;
+                let mut blk = h.fixed_view_mut::<3, 3>(3, 3);
+                blk -= hx * mh;
+                let mut gv = g.fixed_rows_mut::<3>(0);
+                gv -= me;
+                let mut gv = g.fixed_rows_mut::<3>(3);
+                gv += hx.transpose() * me;
+            }
+            let hs = Matrix3::from(h.fixed_view::<3, 3>(0, 3));
+            h.fixed_view_mut::<3, 3>(3, 0).copy_from(&hs.transpose());
+            let d = h.cholesky()?.solve(&(-g));
+            t += Vector3::new(d[0], d[1], d[2]);
+            r = so3_exp(&Vector3::new(d[3], d[4], d[5]))
+                .to_rotation_matrix()
+                .into_inner()
+                * r;
+        }
+        Some((r, t))
+    }
+
     /// The indices of the inliers under (r, t).
     fn inliers(&self, r: &Matrix3<f64>, t: &Vector3<f64>) -> Vec<usize> {
         (0..self.pa.len())
@@ -355,12 +403,22 @@ pub fn estimate_motion(
         let Ok(sim) = umeyama(&[b0, b1, b2], &[pa[i0], pa[i1], pa[i2]], false) else {
             continue;
         };
-        let (count, cost) = pts.score(&sim.rotation, &sim.translation);
-        let better = match &best {
+        let (mut r, mut t) = (sim.rotation, sim.translation);
+        let (mut count, mut cost) = pts.score(&r, &t);
+        let beats = |count: usize, cost: f64, best: &Option<Hypothesis>| match best {
             None => true,
             Some((bn, bc, _, _)) => count > *bn || (count == *bn && cost < *bc),
         };
-        if better {
+        if beats(count, cost, &best) {
+            // A new best: fit it to its inliers and keep the fit where it scores better.
+            if count >= 3 {
+                if let Some((r2, t2)) = pts.local_fit(&pts.inliers(&r, &t), r, t) {
+                    let (c2, k2) = pts.score(&r2, &t2);
+                    if c2 > count || (c2 == count && k2 < cost) {
+                        (r, t, count, cost) = (r2, t2, c2, k2);
+                    }
+                }
+            }
             let w = count as f64 / nv as f64;
             if w > 0.0 {
                 let den = (1.0 - w.powi(3)).max(1e-12).ln();
@@ -370,7 +428,7 @@ pub fn estimate_motion(
                     needed
                 };
             }
-            best = Some((count, cost, sim.rotation, sim.translation));
+            best = Some((count, cost, r, t));
         }
     }
     let Some((_, _, mut r, mut t)) = best else {
