@@ -25,6 +25,8 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 /// Gauss-Newton steps of the local optimisation of a new best RANSAC hypothesis.
 const LOCAL_STEPS: usize = 2;
+/// Largest number of refits of a new best hypothesis (each on the previous fit's inliers).
+const LOCAL_ROUNDS: usize = 4;
 
 /// A RANSAC hypothesis: inlier count, cost, rotation, translation.
 type Hypothesis = (usize, f64, Matrix3<f64>, Vector3<f64>);
@@ -411,12 +413,22 @@ pub fn estimate_motion(
         };
         if beats(count, cost, &best) {
             // A new best: fit it to its inliers and keep the fit where it scores better.
-            if count >= 3 {
-                if let Some((r2, t2)) = pts.local_fit(&pts.inliers(&r, &t), r, t) {
-                    let (c2, k2) = pts.score(&r2, &t2);
-                    if c2 > count || (c2 == count && k2 < cost) {
-                        (r, t, count, cost) = (r2, t2, c2, k2);
-                    }
+            // Repeated while it gains inliers: each fit's inliers reach farther from the sample.
+            for _ in 0..LOCAL_ROUNDS {
+                if count < 3 {
+                    break;
+                }
+                let Some((r2, t2)) = pts.local_fit(&pts.inliers(&r, &t), r, t) else {
+                    break;
+                };
+                let (c2, k2) = pts.score(&r2, &t2);
+                if !(c2 > count || (c2 == count && k2 < cost)) {
+                    break;
+                }
+                let gained = c2 > count;
+                (r, t, count, cost) = (r2, t2, c2, k2);
+                if !gained {
+                    break;
                 }
             }
             let w = count as f64 / nv as f64;
