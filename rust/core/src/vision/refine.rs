@@ -71,6 +71,9 @@ pub(super) fn refine(
         hpp: Vec<Matrix3<f64>>,
         hmp: Vec<Matrix6x3>,
         gp: Vec<Vector3<f64>>,
+        /// Each point's squared residual (both frames, px²) and their sum.
+        point_rss: Vec<f64>,
+        rss: f64,
     }
     let blocks = |r: &Matrix3<f64>, t: &Vector3<f64>, x: &[Vector3<f64>]| -> Option<Blocks> {
         let mut b = Blocks {
@@ -79,6 +82,8 @@ pub(super) fn refine(
             hpp: Vec::with_capacity(n),
             hmp: Vec::with_capacity(n),
             gp: Vec::with_capacity(n),
+            point_rss: Vec::with_capacity(n),
+            rss: 0.0,
         };
         for i in 0..n {
             let rx = r * x[i];
@@ -86,12 +91,14 @@ pub(super) fn refine(
             let ra = residual(&oa[i], &cam.project(&y)?);
             let rb = residual(&ob[i], &cam.project(&x[i])?);
             let jy = cam.project_jacobian(&y);
-            // dY/d(δt, δθ) = [I, -[R X]x]
-            let mut dy = Matrix3x6::zeros();
-            dy.fixed_view_mut::<3, 3>(0, 0)
-                .copy_from(&Matrix3::identity());
-            dy.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-hat(&rx)));
-            let jm = jy * dy;
+            // dY/d(δt, δθ) = [I, -[R X]x], so J_m = [J_y, -J_y [R X]x].
+            let mut jm = Matrix3x6::zeros();
+            jm.fixed_view_mut::<3, 3>(0, 0).copy_from(&jy);
+            jm.fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&(jy * (-hat(&rx))));
+            let e2 = ra.norm_squared() + rb.norm_squared();
+            b.point_rss.push(e2);
+            b.rss += e2;
             let jxa = jy * r;
             let jxb = cam.project_jacobian(&x[i]);
             b.hmm += jm.transpose() * jm;
@@ -122,13 +129,12 @@ pub(super) fn refine(
         }
         Some((s, rhs, inv))
     };
-    let mut c = cost(&r, &t, &x);
-    if !c.is_finite() {
-        return None;
-    }
+    // The blocks at the current estimate (their residuals give its cost); None when a point is
+    // behind a camera there.
+    let mut b = blocks(&r, &t, &x)?;
+    let mut c = b.rss;
     let mut lambda = 1e-4;
     for _ in 0..iterations {
-        let b = blocks(&r, &t, &x)?;
         let mut improved = false;
         for _ in 0..10 {
             let (s, rhs, inv) = schur(&b, lambda)?;
@@ -149,7 +155,8 @@ pub(super) fn refine(
                 r = r_new;
                 t = t_new;
                 x = x_new;
-                c = c_new;
+                b = blocks(&r, &t, &x)?;
+                c = b.rss;
                 lambda = (lambda * 0.1).max(1e-12);
                 improved = !small;
                 break;
@@ -160,21 +167,13 @@ pub(super) fn refine(
             break;
         }
     }
-    let b = blocks(&r, &t, &x)?;
     let (s, _, _) = schur(&b, 0.0)?;
-    let point_rss = (0..n)
-        .map(|i| {
-            let pa = cam.project(&(r * x[i] + t))?;
-            let pb = cam.project(&x[i])?;
-            Some(residual(&oa[i], &pa).norm_squared() + residual(&ob[i], &pb).norm_squared())
-        })
-        .collect::<Option<Vec<f64>>>()?;
     Some(Refined {
         r,
         t,
         rss: c,
         schur: s,
-        point_rss,
+        point_rss: b.point_rss,
         x,
     })
 }
