@@ -3,7 +3,12 @@
 //! 1. Each observation `[u_left, u_right, v]` is triangulated in its own frame.
 //! 2. RANSAC over minimal samples of three points: the absolute orientation of the two triplets
 //!    (Umeyama's closed form, without scale) gives a hypothesis `a_from_b`; a point is an inlier when
-//!    its two triangulations agree under it, in the metric of the stereo error model.
+//!    its two triangulations agree under it, in the metric of the stereo error model, and its
+//!    transfer into frame a lands within the same number of σ of its observation there (image-space
+//!    gate: the first-order 3D test alone accepts far false matches). A new best hypothesis is
+//!    refitted to its inliers (LO-RANSAC: Gauss-Newton on the Mahalanobis cost, repeated while it
+//!    gains inliers) before the adaptive stopping rule (`ransac_confidence`, at most
+//!    `ransac_iterations` samples) looks at its inlier ratio.
 //! 3. Refinement on the inliers: a two-view bundle adjustment over the motion and the points
 //!    (points in frame b), minimising `Σ |obs_b - π(X)|² + |obs_a - π(R X + t)|²` with
 //!    Levenberg-Marquardt; the points are eliminated by the Schur complement. Points that do not
@@ -236,14 +241,17 @@ impl Points {
         q / det
     }
 
-    /// The number of inliers and the truncated cost `Σ min(d², thr²)` under (r, t).
-    fn score(&self, r: &Matrix3<f64>, t: &Vector3<f64>) -> (usize, f64) {
+    /// The number of inliers and the truncated cost `Σ min(d², thr²)` under (r, t); the inliers'
+    /// indices replace the contents of `inl`.
+    fn score(&self, r: &Matrix3<f64>, t: &Vector3<f64>, inl: &mut Vec<usize>) -> (usize, f64) {
+        inl.clear();
         let (mut count, mut cost) = (0usize, 0.0);
         for k in 0..self.pa.len() {
             let d2 = self.distance2(k, r, t);
             if d2 <= self.thr2 {
                 count += 1;
                 cost += d2;
+                inl.push(k);
             } else {
                 cost += self.thr2;
             }
@@ -382,6 +390,8 @@ pub fn estimate_motion(
     // RANSAC over 3-point absolute orientations.
     let mut rng = SplitMix(p.seed ^ 0x5EED_0F50_1E60);
     let mut best: Option<Hypothesis> = None;
+    // The inliers of the current sample, of a trial fit, and of the best hypothesis.
+    let (mut cur, mut trial, mut best_inl) = (Vec::new(), Vec::new(), Vec::new());
     let mut needed = p.ransac_iterations as f64;
     let mut it = 0usize;
     let scale = pb.iter().map(|q| q.norm()).fold(0.0, f64::max).max(1e-9);
@@ -406,7 +416,7 @@ pub fn estimate_motion(
             continue;
         };
         let (mut r, mut t) = (sim.rotation, sim.translation);
-        let (mut count, mut cost) = pts.score(&r, &t);
+        let (mut count, mut cost) = pts.score(&r, &t, &mut cur);
         let beats = |count: usize, cost: f64, best: &Option<Hypothesis>| match best {
             None => true,
             Some((bn, bc, _, _)) => count > *bn || (count == *bn && cost < *bc),
@@ -418,15 +428,16 @@ pub fn estimate_motion(
                 if count < 3 {
                     break;
                 }
-                let Some((r2, t2)) = pts.local_fit(&pts.inliers(&r, &t), r, t) else {
+                let Some((r2, t2)) = pts.local_fit(&cur, r, t) else {
                     break;
                 };
-                let (c2, k2) = pts.score(&r2, &t2);
+                let (c2, k2) = pts.score(&r2, &t2, &mut trial);
                 if !(c2 > count || (c2 == count && k2 < cost)) {
                     break;
                 }
                 let gained = c2 > count;
                 (r, t, count, cost) = (r2, t2, c2, k2);
+                std::mem::swap(&mut cur, &mut trial);
                 if !gained {
                     break;
                 }
@@ -441,6 +452,7 @@ pub fn estimate_motion(
                 };
             }
             best = Some((count, cost, r, t));
+            std::mem::swap(&mut best_inl, &mut cur);
         }
     }
     let Some((_, _, mut r, mut t)) = best else {
@@ -450,7 +462,7 @@ pub fn estimate_motion(
             "degenerate geometry: every sample of three points was (nearly) collinear".into(),
         ));
     };
-    let mut inl = pts.inliers(&r, &t);
+    let mut inl = best_inl;
     // Refine, then re-classify: a point must agree in 3D under the refined motion (Mahalanobis) and,
     // if it took part in the refinement, fit it: its residual at the optimum, with the point
     // re-estimated, is χ² with 3 degrees of freedom in units of σ². Repeat until the set is stable.
