@@ -123,9 +123,21 @@ pub(super) fn refine(
             }
             let hi = hpp.try_inverse()?;
             let w = b.hmp[i] * hi;
-            s -= w * b.hmp[i].transpose();
+            let hmp = &b.hmp[i];
+            // S is symmetric: the lower triangle here, mirrored below.
+            for c in 0..6 {
+                for r in c..6 {
+                    s[(r, c)] -=
+                        w[(r, 0)] * hmp[(c, 0)] + w[(r, 1)] * hmp[(c, 1)] + w[(r, 2)] * hmp[(c, 2)];
+                }
+            }
             rhs -= w * b.gp[i];
             inv.push(hi);
+        }
+        for c in 0..6 {
+            for r in c + 1..6 {
+                s[(c, r)] = s[(r, c)];
+            }
         }
         Some((s, rhs, inv))
     };
