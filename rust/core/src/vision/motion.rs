@@ -30,6 +30,11 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 /// Gauss-Newton steps of the local optimisation of a new best RANSAC hypothesis.
 const LOCAL_STEPS: usize = 2;
+/// Width of the image-space gate in units of the inlier threshold: it only has to catch the gross
+/// disparity errors of false far matches (many pixels); the 3D test does the fine work. Without
+/// it, 2 of `bench_motion`'s 500 KITTI motions fail and one goes wrong (drift 6.8 %); at widths 1
+/// and 3 none does (0.099 and 0.096 %).
+const GATE_WIDTH: f64 = 3.0;
 /// Largest number of refits of a new best hypothesis (each on the previous fit's inliers).
 const LOCAL_ROUNDS: usize = 4;
 
@@ -193,8 +198,8 @@ struct Points {
     cy: f64,
     baseline: f64,
     thr2: f64,
-    /// `2 thr² σ²`: the transfer `π(R X_b + t)` must land this close to frame a's observation
-    /// (px², summed over `u_left, u_right, v`; both frames' noise, hence the 2).
+    /// `GATE_WIDTH² 2 thr² σ²`: the transfer `π(R X_b + t)` must land this close to frame a's
+    /// observation (px², summed over `u_left, u_right, v`; both frames' noise, hence the 2).
     gate2: f64,
 }
 
@@ -357,7 +362,7 @@ pub fn estimate_motion(
         cy: cam.cy,
         baseline: cam.baseline_m,
         thr2,
-        gate2: 2.0 * thr2 * p.pixel_sigma * p.pixel_sigma,
+        gate2: GATE_WIDTH * GATE_WIDTH * 2.0 * thr2 * p.pixel_sigma * p.pixel_sigma,
     };
     for i in 0..n {
         if let (Some(a), Some(b), Some(sa), Some(sb)) = (
