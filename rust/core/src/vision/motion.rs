@@ -3,7 +3,12 @@
 //! 1. Each observation `[u_left, u_right, v]` is triangulated in its own frame.
 //! 2. RANSAC over minimal samples of three points: the absolute orientation of the two triplets
 //!    (Umeyama's closed form, without scale) gives a hypothesis `a_from_b`; a point is an inlier when
-//!    its two triangulations agree under it, in the metric of the stereo error model.
+//!    its two triangulations agree under it, in the metric of the stereo error model, and its
+//!    transfer into frame a lands within the same number of σ of its observation there (image-space
+//!    gate: the first-order 3D test alone accepts far false matches). A new best hypothesis is
+//!    refitted to its inliers (LO-RANSAC: Gauss-Newton on the Mahalanobis cost, repeated while it
+//!    gains inliers) before the adaptive stopping rule (`ransac_confidence`, at most
+//!    `ransac_iterations` samples) looks at its inlier ratio.
 //! 3. Refinement on the inliers: a two-view bundle adjustment over the motion and the points
 //!    (points in frame b), minimising `Σ |obs_b - π(X)|² + |obs_a - π(R X + t)|²` with
 //!    Levenberg-Marquardt; the points are eliminated by the Schur complement. Points that do not
@@ -20,10 +25,21 @@ use super::camera::StereoCamera;
 use super::refine::refine;
 use super::{check_param, VisionError};
 use crate::evaluate::align::umeyama;
-use nalgebra::{Matrix3, Matrix6, Vector3};
+use crate::geometry::{hat, so3_exp};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
-/// A RANSAC hypothesis: inlier indices, cost, rotation, translation.
-type Hypothesis = (Vec<usize>, f64, Matrix3<f64>, Vector3<f64>);
+/// Gauss-Newton steps of the local optimisation of a new best RANSAC hypothesis.
+const LOCAL_STEPS: usize = 2;
+/// Width of the image-space gate in units of the inlier threshold: it only has to catch the gross
+/// disparity errors of false far matches (many pixels); the 3D test does the fine work. Without
+/// it, 2 of `bench_motion`'s 500 KITTI motions fail and one goes wrong (drift 6.8 %); at widths 1
+/// and 3 none does (0.099 and 0.096 %).
+const GATE_WIDTH: f64 = 3.0;
+/// Largest number of refits of a new best hypothesis (each on the previous fit's inliers).
+const LOCAL_ROUNDS: usize = 4;
+
+/// A RANSAC hypothesis: inlier count, cost, rotation, translation.
+type Hypothesis = (usize, f64, Matrix3<f64>, Vector3<f64>);
 
 /// Settings of the motion stage.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -164,41 +180,142 @@ impl SplitMix {
         ((self.next() >> 11) as f64 / (1u64 << 53) as f64 * n as f64) as usize % n
     }
 }
-/// Squared Mahalanobis distances of the points under `a_from_b` = (r, t): the discrepancy
-/// `e = X_a - (R X_b + t)` of the two triangulations, weighted by `(Σ_a + R Σ_b Rᵀ)⁻¹` from the
-/// stereo error model (χ² with 3 degrees of freedom for an inlier). Points whose transfer falls
-/// behind camera a get infinity.
-fn classify(
-    r: &Matrix3<f64>,
-    t: &Vector3<f64>,
-    pa: &[Vector3<f64>],
-    pb: &[Vector3<f64>],
-    ca: &[Matrix3<f64>],
-    cb: &[Matrix3<f64>],
+/// The triangulations of the usable points in both frames and their stereo covariances, with
+/// `bound[k] = thr² (tr Σ_a + tr Σ_b)`: the largest eigenvalue of `Σ_a + R Σ_b Rᵀ` is at most its
+/// trace, which does not depend on `R`, so `|e|² > bound[k]` proves the Mahalanobis distance above
+/// the threshold without inverting anything.
+struct Points {
+    pa: Vec<Vector3<f64>>,
+    pb: Vec<Vector3<f64>>,
+    ca: Vec<Matrix3<f64>>,
+    cb: Vec<Matrix3<f64>>,
+    bound: Vec<f64>,
+    /// Frame a's observations of the points and the camera, for the image-space gate.
+    oa: Vec<[f64; 3]>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    baseline: f64,
     thr2: f64,
-) -> (Vec<usize>, f64) {
-    let mut inl = Vec::new();
-    let mut cost = 0.0;
-    for k in 0..pa.len() {
-        let y = r * pb[k] + t;
-        let d2 = if y.z > 0.0 {
-            let e = pa[k] - y;
-            match (ca[k] + r * cb[k] * r.transpose()).try_inverse() {
-                Some(m) => (e.transpose() * m * e)[(0, 0)],
-                None => f64::INFINITY,
-            }
-        } else {
-            f64::INFINITY
-        };
-        if d2 <= thr2 {
-            inl.push(k);
-            cost += d2;
-        } else {
-            cost += thr2;
-        }
-    }
-    (inl, cost)
+    /// `GATE_WIDTH² 2 thr² σ²`: the transfer `π(R X_b + t)` must land this close to frame a's
+    /// observation (px², summed over `u_left, u_right, v`; both frames' noise, hence the 2).
+    gate2: f64,
 }
+
+impl Points {
+    /// Squared Mahalanobis distance of point `k` under `a_from_b` = (r, t): the discrepancy
+    /// `e = X_a - (R X_b + t)` of the two triangulations, weighted by `(Σ_a + R Σ_b Rᵀ)⁻¹` from the
+    /// stereo error model (χ² with 3 degrees of freedom for an inlier). Infinity for a point whose
+    /// transfer falls behind camera a or lands farther than the gate from frame a's observation
+    /// (the first-order 3D test alone lets far false matches through: at a disparity of 1-2 px the
+    /// depth variance is so large that a wrong far point "agrees" in 3D while its disparity is off
+    /// by many pixels); any value above `thr²` (without computing it exactly) for a point that the
+    /// trace bound already rejects.
+    #[inline]
+    fn distance2(&self, k: usize, r: &Matrix3<f64>, t: &Vector3<f64>) -> f64 {
+        let y = r * self.pb[k] + t;
+        if y.z <= 1e-9 {
+            return f64::INFINITY;
+        }
+        let iz = 1.0 / y.z;
+        let o = &self.oa[k];
+        let (ul, v) = (self.fx * y.x * iz + self.cx, self.fy * y.y * iz + self.cy);
+        let ur = ul - self.fx * self.baseline * iz;
+        let g = (o[0] - ul) * (o[0] - ul) + (o[1] - ur) * (o[1] - ur) + (o[2] - v) * (o[2] - v);
+        if g > self.gate2 {
+            return f64::INFINITY;
+        }
+        let e = self.pa[k] - y;
+        if e.norm_squared() > self.bound[k] {
+            return f64::INFINITY;
+        }
+        let m = self.ca[k] + r * self.cb[k] * r.transpose();
+        // eᵀ m⁻¹ e = eᵀ adj(m) e / det(m), m symmetric.
+        let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+        let (d, f, i) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+        let (c00, c01, c02) = (d * i - f * f, c * f - b * i, b * f - c * d);
+        let (c11, c12, c22) = (a * i - c * c, b * c - a * f, a * d - b * b);
+        let det = a * c00 + b * c01 + c * c02;
+        if det == 0.0 {
+            return f64::INFINITY;
+        }
+        let q = e.x * (c00 * e.x + c01 * e.y + c02 * e.z)
+            + e.y * (c01 * e.x + c11 * e.y + c12 * e.z)
+            + e.z * (c02 * e.x + c12 * e.y + c22 * e.z);
+        q / det
+    }
+
+    /// The number of inliers and the truncated cost `Σ min(d², thr²)` under (r, t); the inliers'
+    /// indices replace the contents of `inl`.
+    fn score(&self, r: &Matrix3<f64>, t: &Vector3<f64>, inl: &mut Vec<usize>) -> (usize, f64) {
+        inl.clear();
+        let (mut count, mut cost) = (0usize, 0.0);
+        for k in 0..self.pa.len() {
+            let d2 = self.distance2(k, r, t);
+            if d2 <= self.thr2 {
+                count += 1;
+                cost += d2;
+                inl.push(k);
+            } else {
+                cost += self.thr2;
+            }
+        }
+        (count, cost)
+    }
+
+    /// Local optimisation of a hypothesis (LO-RANSAC, Chum, Matas & Kittler 2003): Gauss-Newton
+    /// steps on `Σ eᵀ (Σ_a + R Σ_b Rᵀ)⁻¹ e` over the inliers of (r, t), the weights frozen at
+    /// each step. A 3-point sample fits its own three points; on noisy far points it is accurate
+    /// only near them, and its inlier ratio (hence RANSAC's stopping rule) says so. Returns None
+    /// when the normal equations are singular.
+    fn local_fit(
+        &self,
+        inl: &[usize],
+        mut r: Matrix3<f64>,
+        mut t: Vector3<f64>,
+    ) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+        for _ in 0..LOCAL_STEPS {
+            let mut h = Matrix6::<f64>::zeros();
+            let mut g = Vector6::<f64>::zeros();
+            for &k in inl {
+                let rx = r * self.pb[k];
+                let e = self.pa[k] - rx - t;
+                let m = (self.ca[k] + r * self.cb[k] * r.transpose()).try_inverse()?;
+                // e(δt, δθ) = e - δt + [R X_b]x δθ for R = exp([δθ]x) R, t = t + δt.
+                let hx = hat(&rx);
+                let (mh, me) = (m * hx, m * e);
+                let mut blk = h.fixed_view_mut::<3, 3>(0, 0);
+                blk += m;
+                let mut blk = h.fixed_view_mut::<3, 3>(0, 3);
+                blk -= mh;
+                let mut blk = h.fixed_view_mut::<3, 3>(3, 3);
+                blk -= hx * mh;
+                let mut gv = g.fixed_rows_mut::<3>(0);
+                gv -= me;
+                let mut gv = g.fixed_rows_mut::<3>(3);
+                gv += hx.transpose() * me;
+            }
+            let hs = Matrix3::from(h.fixed_view::<3, 3>(0, 3));
+            h.fixed_view_mut::<3, 3>(3, 0).copy_from(&hs.transpose());
+            let d = h.cholesky()?.solve(&(-g));
+            t += Vector3::new(d[0], d[1], d[2]);
+            r = so3_exp(&Vector3::new(d[3], d[4], d[5]))
+                .to_rotation_matrix()
+                .into_inner()
+                * r;
+        }
+        Some((r, t))
+    }
+
+    /// The indices of the inliers under (r, t).
+    fn inliers(&self, r: &Matrix3<f64>, t: &Vector3<f64>) -> Vec<usize> {
+        (0..self.pa.len())
+            .filter(|&k| self.distance2(k, r, t) <= self.thr2)
+            .collect()
+    }
+}
+
 /// The motion `a_from_b` from `obs_a[i]` and `obs_b[i]`, rows `[u_left, u_right, v]` of the same
 /// point `i` in frames a and b; robust to outlying rows.
 ///
@@ -230,8 +347,23 @@ pub fn estimate_motion(
             got: format!("NaN or infinity in row {}", i % n.max(1)),
         });
     }
+    let thr2 = p.inlier_threshold_sigma * p.inlier_threshold_sigma;
     let mut valid = Vec::new();
-    let (mut pa, mut pb, mut ca, mut cb) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut pts = Points {
+        pa: Vec::with_capacity(n),
+        pb: Vec::with_capacity(n),
+        ca: Vec::with_capacity(n),
+        cb: Vec::with_capacity(n),
+        bound: Vec::with_capacity(n),
+        oa: Vec::with_capacity(n),
+        fx: cam.fx,
+        fy: cam.fy,
+        cx: cam.cx,
+        cy: cam.cy,
+        baseline: cam.baseline_m,
+        thr2,
+        gate2: GATE_WIDTH * GATE_WIDTH * 2.0 * thr2 * p.pixel_sigma * p.pixel_sigma,
+    };
     for i in 0..n {
         if let (Some(a), Some(b), Some(sa), Some(sb)) = (
             cam.triangulate(&obs_a[i], p.min_disparity),
@@ -240,13 +372,15 @@ pub fn estimate_motion(
             cam.point_covariance(&obs_b[i], p.pixel_sigma),
         ) {
             valid.push(i);
-            pa.push(a);
-            pb.push(b);
-            ca.push(sa);
-            cb.push(sb);
+            pts.pa.push(a);
+            pts.pb.push(b);
+            pts.bound.push(thr2 * (sa.trace() + sb.trace()));
+            pts.oa.push(obs_a[i]);
+            pts.ca.push(sa);
+            pts.cb.push(sb);
         }
     }
-    let thr2 = p.inlier_threshold_sigma * p.inlier_threshold_sigma;
+    let (pa, pb) = (&pts.pa, &pts.pb);
     let nv = valid.len();
     if nv < p.min_points {
         return Ok(Motion::failed(
@@ -261,6 +395,8 @@ pub fn estimate_motion(
     // RANSAC over 3-point absolute orientations.
     let mut rng = SplitMix(p.seed ^ 0x5EED_0F50_1E60);
     let mut best: Option<Hypothesis> = None;
+    // The inliers of the current sample, of a trial fit, and of the best hypothesis.
+    let (mut cur, mut trial, mut best_inl) = (Vec::new(), Vec::new(), Vec::new());
     let mut needed = p.ransac_iterations as f64;
     let mut it = 0usize;
     let scale = pb.iter().map(|q| q.norm()).fold(0.0, f64::max).max(1e-9);
@@ -284,13 +420,34 @@ pub fn estimate_motion(
         let Ok(sim) = umeyama(&[b0, b1, b2], &[pa[i0], pa[i1], pa[i2]], false) else {
             continue;
         };
-        let (inl, cost) = classify(&sim.rotation, &sim.translation, &pa, &pb, &ca, &cb, thr2);
-        let better = match &best {
+        let (mut r, mut t) = (sim.rotation, sim.translation);
+        let (mut count, mut cost) = pts.score(&r, &t, &mut cur);
+        let beats = |count: usize, cost: f64, best: &Option<Hypothesis>| match best {
             None => true,
-            Some((bi, bc, _, _)) => inl.len() > bi.len() || (inl.len() == bi.len() && cost < *bc),
+            Some((bn, bc, _, _)) => count > *bn || (count == *bn && cost < *bc),
         };
-        if better {
-            let w = inl.len() as f64 / nv as f64;
+        if beats(count, cost, &best) {
+            // A new best: fit it to its inliers and keep the fit where it scores better.
+            // Repeated while it gains inliers: each fit's inliers reach farther from the sample.
+            for _ in 0..LOCAL_ROUNDS {
+                if count < 3 {
+                    break;
+                }
+                let Some((r2, t2)) = pts.local_fit(&cur, r, t) else {
+                    break;
+                };
+                let (c2, k2) = pts.score(&r2, &t2, &mut trial);
+                if !(c2 > count || (c2 == count && k2 < cost)) {
+                    break;
+                }
+                let gained = c2 > count;
+                (r, t, count, cost) = (r2, t2, c2, k2);
+                std::mem::swap(&mut cur, &mut trial);
+                if !gained {
+                    break;
+                }
+            }
+            let w = count as f64 / nv as f64;
             if w > 0.0 {
                 let den = (1.0 - w.powi(3)).max(1e-12).ln();
                 needed = if den < 0.0 {
@@ -299,27 +456,32 @@ pub fn estimate_motion(
                     needed
                 };
             }
-            best = Some((inl, cost, sim.rotation, sim.translation));
+            best = Some((count, cost, r, t));
+            std::mem::swap(&mut best_inl, &mut cur);
         }
     }
-    let Some((mut inl, _, mut r, mut t)) = best else {
+    let Some((_, _, mut r, mut t)) = best else {
         return Ok(Motion::failed(
             n,
             nv,
             "degenerate geometry: every sample of three points was (nearly) collinear".into(),
         ));
     };
+    let mut inl = best_inl;
     // Refine, then re-classify: a point must agree in 3D under the refined motion (Mahalanobis) and,
     // if it took part in the refinement, fit it: its residual at the optimum, with the point
     // re-estimated, is χ² with 3 degrees of freedom in units of σ². Repeat until the set is stable.
     let sigma2 = p.pixel_sigma * p.pixel_sigma;
     let mut refined = None;
+    // Each round starts from the points the previous one refined (the triangulations of frame b
+    // for the points new to the set).
+    let mut xcur = pb.clone();
     for _round in 0..4 {
         if inl.len() < p.min_points {
             refined = None;
             break;
         }
-        let xb: Vec<Vector3<f64>> = inl.iter().map(|&k| pb[k]).collect();
+        let xb: Vec<Vector3<f64>> = inl.iter().map(|&k| xcur[k]).collect();
         let oa: Vec<[f64; 3]> = inl.iter().map(|&k| obs_a[valid[k]]).collect();
         let ob: Vec<[f64; 3]> = inl.iter().map(|&k| obs_b[valid[k]]).collect();
         let Some(rf) = refine(cam, r, t, &xb, &oa, &ob, p.refine_iterations) else {
@@ -327,11 +489,14 @@ pub fn estimate_motion(
         };
         r = rf.r;
         t = rf.t;
+        for (&k, x) in inl.iter().zip(&rf.x) {
+            xcur[k] = *x;
+        }
         let mut fit = vec![true; nv];
         for (&k, &e2) in inl.iter().zip(&rf.point_rss) {
             fit[k] = e2 <= thr2 * sigma2;
         }
-        let (agree, _) = classify(&r, &t, &pa, &pb, &ca, &cb, thr2);
+        let agree = pts.inliers(&r, &t);
         let new_inl: Vec<usize> = agree.into_iter().filter(|&k| fit[k]).collect();
         refined = Some((inl.clone(), rf));
         if new_inl == inl {

@@ -29,10 +29,18 @@ pub(super) struct Refined {
     pub(super) schur: Matrix6<f64>,
     /// Each point's squared residual (both frames, px²) at the optimum.
     pub(super) point_rss: Vec<f64>,
+    /// The refined points (frame b), to start the next refinement from.
+    pub(super) x: Vec<Vector3<f64>>,
 }
 
-/// Levenberg-Marquardt on the motion and the points (in frame b); returns the motion, the residual
-/// sum of squares (px²) and the Schur complement of the motion at the optimum (unit weights).
+/// Relative decrease of the cost below which Levenberg-Marquardt stops: at that point the step
+/// moves the motion by far less than its standard deviation (the cost is a χ² of hundreds of
+/// degrees of freedom; a change of 1e-7 of it is 1e-7 of a σ² per point).
+const REL_DECREASE: f64 = 1e-7;
+
+/// Levenberg-Marquardt on the motion and the points (in frame b, starting from `xb`); returns the
+/// motion, the residual sum of squares (px²) and the Schur complement of the motion at the optimum
+/// (unit weights).
 pub(super) fn refine(
     cam: &StereoCamera,
     r0: Matrix3<f64>,
@@ -63,6 +71,9 @@ pub(super) fn refine(
         hpp: Vec<Matrix3<f64>>,
         hmp: Vec<Matrix6x3>,
         gp: Vec<Vector3<f64>>,
+        /// Each point's squared residual (both frames, px²) and their sum.
+        point_rss: Vec<f64>,
+        rss: f64,
     }
     let blocks = |r: &Matrix3<f64>, t: &Vector3<f64>, x: &[Vector3<f64>]| -> Option<Blocks> {
         let mut b = Blocks {
@@ -71,6 +82,8 @@ pub(super) fn refine(
             hpp: Vec::with_capacity(n),
             hmp: Vec::with_capacity(n),
             gp: Vec::with_capacity(n),
+            point_rss: Vec::with_capacity(n),
+            rss: 0.0,
         };
         for i in 0..n {
             let rx = r * x[i];
@@ -78,12 +91,14 @@ pub(super) fn refine(
             let ra = residual(&oa[i], &cam.project(&y)?);
             let rb = residual(&ob[i], &cam.project(&x[i])?);
             let jy = cam.project_jacobian(&y);
-            // dY/d(δt, δθ) = [I, -[R X]x]
-            let mut dy = Matrix3x6::zeros();
-            dy.fixed_view_mut::<3, 3>(0, 0)
-                .copy_from(&Matrix3::identity());
-            dy.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-hat(&rx)));
-            let jm = jy * dy;
+            // dY/d(δt, δθ) = [I, -[R X]x], so J_m = [J_y, -J_y [R X]x].
+            let mut jm = Matrix3x6::zeros();
+            jm.fixed_view_mut::<3, 3>(0, 0).copy_from(&jy);
+            jm.fixed_view_mut::<3, 3>(0, 3)
+                .copy_from(&(jy * (-hat(&rx))));
+            let e2 = ra.norm_squared() + rb.norm_squared();
+            b.point_rss.push(e2);
+            b.rss += e2;
             let jxa = jy * r;
             let jxb = cam.project_jacobian(&x[i]);
             b.hmm += jm.transpose() * jm;
@@ -108,19 +123,30 @@ pub(super) fn refine(
             }
             let hi = hpp.try_inverse()?;
             let w = b.hmp[i] * hi;
-            s -= w * b.hmp[i].transpose();
+            let hmp = &b.hmp[i];
+            // S is symmetric: the lower triangle here, mirrored below.
+            for c in 0..6 {
+                for r in c..6 {
+                    s[(r, c)] -=
+                        w[(r, 0)] * hmp[(c, 0)] + w[(r, 1)] * hmp[(c, 1)] + w[(r, 2)] * hmp[(c, 2)];
+                }
+            }
             rhs -= w * b.gp[i];
             inv.push(hi);
         }
+        for c in 0..6 {
+            for r in c + 1..6 {
+                s[(c, r)] = s[(r, c)];
+            }
+        }
         Some((s, rhs, inv))
     };
-    let mut c = cost(&r, &t, &x);
-    if !c.is_finite() {
-        return None;
-    }
+    // The blocks at the current estimate (their residuals give its cost); None when a point is
+    // behind a camera there.
+    let mut b = blocks(&r, &t, &x)?;
+    let mut c = b.rss;
     let mut lambda = 1e-4;
     for _ in 0..iterations {
-        let b = blocks(&r, &t, &x)?;
         let mut improved = false;
         for _ in 0..10 {
             let (s, rhs, inv) = schur(&b, lambda)?;
@@ -137,11 +163,12 @@ pub(super) fn refine(
                 .collect();
             let c_new = cost(&r_new, &t_new, &x_new);
             if c_new < c {
-                let small = c - c_new <= 1e-12 * c.max(1e-300) || dm.norm() < 1e-14;
+                let small = c - c_new <= REL_DECREASE * c.max(1e-300) || dm.norm() < 1e-14;
                 r = r_new;
                 t = t_new;
                 x = x_new;
-                c = c_new;
+                b = blocks(&r, &t, &x)?;
+                c = b.rss;
                 lambda = (lambda * 0.1).max(1e-12);
                 improved = !small;
                 break;
@@ -152,20 +179,13 @@ pub(super) fn refine(
             break;
         }
     }
-    let b = blocks(&r, &t, &x)?;
     let (s, _, _) = schur(&b, 0.0)?;
-    let point_rss = (0..n)
-        .map(|i| {
-            let pa = cam.project(&(r * x[i] + t))?;
-            let pb = cam.project(&x[i])?;
-            Some(residual(&oa[i], &pa).norm_squared() + residual(&ob[i], &pb).norm_squared())
-        })
-        .collect::<Option<Vec<f64>>>()?;
     Some(Refined {
         r,
         t,
         rss: c,
         schur: s,
-        point_rss,
+        point_rss: b.point_rss,
+        x,
     })
 }
