@@ -142,6 +142,51 @@ def errors(est: list, truth: list) -> dict:
     }
 
 
+def measure(
+    steps: int = 500,
+    repeat: int = 3,
+    noise: float = 0.5,
+    outliers: float = 0.15,
+    flag: str = "ITERATIVE",
+    seed: int = 0,
+    data: Path = DATA,
+) -> dict:
+    """Both motion stages on the same rows, interleaved per step in this process: median seconds per
+    motion of each, their errors (``errors``), the points and rows used. Used by ``side_by_side.py``."""
+    cam, pts, poses = load(data)
+    k = np.array([[cam.fx, 0, cam.cx], [0, cam.fy, cam.cy], [0, 0, 1.0]])
+    steps = min(steps, len(poses) - 1)
+    truth = [np.linalg.inv(poses[i]) @ poses[i + 1] for i in range(steps)]
+    obs = [observations(cam, pts, truth[i], np.random.default_rng(seed + i), noise, outliers) for i in range(steps)]
+    n_rows = [len(o[0]) for o in obs]
+    sides = {
+        "solero": lambda oa, ob: solero_motion(cam, oa, ob),
+        "OpenCV": lambda oa, ob: opencv_motion(cam, k, oa, ob, FLAGS[flag]),
+    }
+    times: dict[str, list[float]] = {s: [] for s in sides}
+    est: dict[str, list] = {s: [None] * steps for s in sides}
+    for rep in range(repeat):
+        order = list(sides) if rep % 2 == 0 else list(sides)[::-1]
+        for i, (oa, ob) in enumerate(obs):
+            for s in order:
+                t0 = time.perf_counter()
+                est[s][i] = sides[s](oa, ob)
+                times[s].append(time.perf_counter() - t0)
+    out = {
+        "points": len(pts),
+        "steps": steps,
+        "rows": (min(n_rows), int(np.median(n_rows)), max(n_rows)),
+        "noise_px": noise,
+        "outliers": outliers,
+        "flag": flag,
+        "repeat": repeat,
+    }
+    for s in sides:
+        out[s] = {"s": statistics.median(times[s]), **errors(est[s], truth)}
+    out["ratio"] = out["solero"]["s"] / out["OpenCV"]["s"]
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=500, help="KITTI 00 frame-to-frame motions (default 500)")
@@ -153,43 +198,21 @@ def main() -> int:
     ap.add_argument("--data", type=Path, default=DATA, help="the shared data folder")
     args = ap.parse_args()
 
-    cam, pts, poses = load(args.data)
-    k = np.array([[cam.fx, 0, cam.cx], [0, cam.fy, cam.cy], [0, 0, 1.0]])
-    steps = min(args.steps, len(poses) - 1)
-    truth = [np.linalg.inv(poses[i]) @ poses[i + 1] for i in range(steps)]
-    obs = [
-        observations(cam, pts, truth[i], np.random.default_rng(args.seed + i), args.noise, args.outliers)
-        for i in range(steps)
-    ]
-    n_rows = [len(o[0]) for o in obs]
-    sides = {
-        "solero": lambda oa, ob: solero_motion(cam, oa, ob),
-        "OpenCV": lambda oa, ob: opencv_motion(cam, k, oa, ob, FLAGS[args.flag]),
-    }
-    times: dict[str, list[float]] = {s: [] for s in sides}
-    est: dict[str, list] = {s: [None] * steps for s in sides}
-    for rep in range(args.repeat):
-        order = list(sides) if rep % 2 == 0 else list(sides)[::-1]
-        for i, (oa, ob) in enumerate(obs):
-            for s in order:
-                t0 = time.perf_counter()
-                est[s][i] = sides[s](oa, ob)
-                times[s].append(time.perf_counter() - t0)
+    r = measure(args.steps, args.repeat, args.noise, args.outliers, args.flag, args.seed, args.data)
+    lo, mid, hi = r["rows"]
     print(
         f"solero {solero.__version__}; {platform.machine()}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}; "
-        f"KITTI 00 pair 0: {len(pts)} stereo points; {steps} GT steps, {min(n_rows)}-{max(n_rows)} rows "
-        f"(median {int(np.median(n_rows))}), noise {args.noise} px, {100 * args.outliers:.0f} % outliers; "
+        f"KITTI 00 pair 0: {r['points']} stereo points; {r['steps']} GT steps, {lo}-{hi} rows "
+        f"(median {mid}), noise {args.noise} px, {100 * args.outliers:.0f} % outliers; "
         f"OpenCV {cv2.__version__} SOLVEPNP_{args.flag}; median of {args.repeat} passes"
     )
-    med = {}
-    for s in sides:
-        med[s] = statistics.median(times[s])
-        e = errors(est[s], truth)
+    for s in ("solero", "OpenCV"):
+        e = r[s]
         print(
-            f"{s:7s} {med[s] * 1e3:7.3f} ms/motion  step error {e['t_mm']:7.3f} mm {e['r_mdeg']:7.3f} mdeg  "
+            f"{s:7s} {e['s'] * 1e3:7.3f} ms/motion  step error {e['t_mm']:7.3f} mm {e['r_mdeg']:7.3f} mdeg  "
             f"failed {e['failed']}  drift {e['drift']:6.3f} % of {e['length']:.1f} m"
         )
-    print(f"solero / OpenCV time: {med['solero'] / med['OpenCV']:.2f}")
+    print(f"solero / OpenCV time: {r['ratio']:.2f}")
     return 0
 
 

@@ -9,8 +9,12 @@
 3. The torque optimiser (``solero.traction.TorqueOptimizer``, warm-started) against the scipy
    HiGHS bisection of ``tests/test_traction.py`` on the states of ``bench_traction.py``, for the
    paper's model (15x20) and the full 3D one (15x24).
-4. The simulator's real-time factor (``bench_sim.py``) with and without stereo rendering.
-5. Memory (measured first, before the other steps leave freed heap behind): a 10-minute 200 Hz
+4. The VME's motion stage alone (``bench_motion.py``): ``solero.vision.estimate_motion`` against
+   triangulation + ``cv2.solvePnPRansac`` + ``cv2.solvePnPRefineLM`` on the same rows: the real
+   KITTI 00 pair's stereo points moved by KITTI 00 ground-truth steps, with pixel noise and false
+   matches (needs ``../shared/data``; the row says so where it is absent).
+5. The simulator's real-time factor (``bench_sim.py``) with and without stereo rendering.
+6. Memory (measured first, before the other steps leave freed heap behind): a 10-minute 200 Hz
    log (``bench_fusion.long_log``) through ``solero.fusion.run`` with ``output_every=20``; the
    peak resident memory during the call (the kernel's high-water mark, reset before it), the peak
    of Python's traced allocations, and the resident memory after each of three identical runs
@@ -22,7 +26,7 @@ JSON file of the same numbers beside it (``.json``), each atomically. Ratios are
 
 Run: python3 benches/side_by_side.py [--repeat 3] [--quick] [--only vme,eif] [--out PATH.md]
 
-``--only`` runs a comma-separated subset of the steps (memory, eif, vme, torque, simulator; also
+``--only`` runs a comma-separated subset of the steps (memory, eif, vme, motion, torque, simulator; also
 ``traction`` for torque and ``sim`` for simulator), e.g. ``--only vme`` for the VME row alone; the
 table then has only those rows.
 """
@@ -49,6 +53,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import bench_fusion  # noqa: E402 (the benches directory is not a package)
+import bench_motion  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_traction  # noqa: E402
 import bench_vision  # noqa: E402
@@ -66,6 +71,7 @@ SIZES = {
     "full": {
         "fusion_cycles": 2000,
         "vme_waypoints": bench_vision.WAYPOINTS,
+        "motion_steps": 500,
         "traction_cycles": 500,
         "scipy_cycles": 40,
         "sim_seconds": 10.0,
@@ -74,6 +80,7 @@ SIZES = {
     "quick": {
         "fusion_cycles": 300,
         "vme_waypoints": ((0.6, 0.0),),
+        "motion_steps": 100,
         "traction_cycles": 100,
         "scipy_cycles": 10,
         "sim_seconds": 2.0,
@@ -200,6 +207,13 @@ def bench_vme(waypoints, repeat: int) -> dict:
     }
 
 
+def bench_motion_stage(steps: int, repeat: int) -> dict:
+    data = bench_motion.DATA
+    if not (data / "kitti00_stereo_pair").is_dir() or not (data / "evo_trajectories").is_dir():
+        return {"skipped": f"no KITTI 00 pair and trajectories under {data}"}
+    return bench_motion.measure(steps=steps, repeat=repeat)
+
+
 def bench_torque(cycles: int, scipy_cycles: int) -> dict:
     geom = load_geometry()
     seq = bench_traction.states(cycles)
@@ -313,6 +327,17 @@ def markdown(res: dict) -> str:
             f"{r['drift_percent']:.3f} %, median step error {s['median_step_error_m'] * 1e3:.2f} vs "
             f"{r['median_step_error_m'] * 1e3:.2f} mm, failed {s['failed']} vs {r['failed']} |"
         )
+    mo = res.get("motion")
+    if mo and "skipped" in mo:
+        lines.append(f"| motion stage alone, real KITTI 00 points | — | — | — | skipped: {mo['skipped']} |")
+    elif mo:
+        s, r = mo["solero"], mo["OpenCV"]
+        lines.append(
+            f"| motion stage alone, real KITTI 00 points | {fmt_time(s['s'])} | {fmt_time(r['s'])} (solvePnPRansac + "
+            f"solvePnPRefineLM, {mo['flag']}) | {mo['ratio']:.3f} | {mo['points']} points, {mo['steps']} ground-truth steps, "
+            f"{mo['noise_px']} px noise, {100 * mo['outliers']:.0f} % false matches; step error {s['t_mm']:.2f} vs "
+            f"{r['t_mm']:.2f} mm, drift {s['drift']:.3f} % vs {r['drift']:.3f} %, failed {s['failed']} vs {r['failed']} |"
+        )
     for variant, label in (("paper", "paper (15x20)"), ("full3d", "full3d (15x24)")):
         if "torque" not in res:
             break
@@ -378,7 +403,7 @@ def main() -> int:
     )
     ap.add_argument(
         "--only",
-        help="comma-separated steps to run (memory, eif, vme, torque or traction, simulator or sim); default: all",
+        help="comma-separated steps to run (memory, eif, vme, motion, torque or traction, simulator or sim); default: all",
     )
     args = ap.parse_args()
     if args.repeat < 1:
@@ -390,6 +415,7 @@ def main() -> int:
         ("memory", lambda: bench_memory(size["memory_minutes"])),
         ("eif", lambda: bench_eif(size["fusion_cycles"], args.repeat)),
         ("vme", lambda: bench_vme(size["vme_waypoints"], args.repeat)),
+        ("motion", lambda: bench_motion_stage(size["motion_steps"], args.repeat)),
         ("torque", lambda: bench_torque(size["traction_cycles"], size["scipy_cycles"])),
         ("simulator", lambda: bench_simulator(size["sim_seconds"], args.repeat)),
     )
@@ -398,7 +424,7 @@ def main() -> int:
         wanted = {aliases.get(x.strip(), x.strip()) for x in args.only.split(",") if x.strip()}
         unknown = wanted - {name for name, _ in steps}
         if unknown or not wanted:
-            ap.error(f"--only: expected steps among memory, eif, vme, torque, simulator; got {args.only!r}")
+            ap.error(f"--only: expected steps among memory, eif, vme, motion, torque, simulator; got {args.only!r}")
         steps = tuple((name, step) for name, step in steps if name in wanted)
     for name, step in steps:
         t0 = time.perf_counter()
