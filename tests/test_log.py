@@ -73,6 +73,18 @@ def test_round_trip_is_exact(tmp_path, compress):
     assert not list(tmp_path.glob(".*.tmp")), "no temporary file is left behind"
 
 
+def test_a_log_pickles_and_copies():
+    """A log goes to worker processes (Dask, multiprocessing) and through copy.deepcopy: unpickling a
+    stream once recursed without end in its field lookup."""
+    import copy
+    import pickle
+
+    log = make_log()
+    for back in (pickle.loads(pickle.dumps(log)), copy.deepcopy(log)):
+        assert back == log
+        assert back.imu.gyro.shape == (50, 3) and not back.imu.gyro.flags.writeable
+
+
 def test_access_and_repr():
     log = make_log()
     assert log.imu.gyro.shape == (50, 3) and log["imu"]["t"] is log.imu.t

@@ -138,6 +138,10 @@ class Stream(Mapping):
             out[key] = arr
         self._fields = out
 
+    def __reduce__(self) -> tuple:
+        # rebuilt through the constructor: the copy's arrays are owned and read-only as the original's
+        return (Stream, (self.name, self.t, self._fields))
+
     def __getitem__(self, key: str) -> np.ndarray:
         if key == "t":
             return self.t
@@ -150,6 +154,10 @@ class Stream(Mapping):
         return len(self._fields)
 
     def __getattr__(self, key: str) -> np.ndarray:
+        # only called for names not found normally: a private name (``_fields`` itself while a
+        # copy or an unpickling builds the object) is not a field and must not recurse
+        if key.startswith("_"):
+            raise AttributeError(key)
         try:
             return self._fields[key]
         except KeyError:
