@@ -253,15 +253,15 @@ def test_katwijk_default_run_never_diverges_silently(katwijk):
     assert all(b - a <= 10.0 for _, a, b in high)
 
 
-@pytest.mark.xfail(
-    reason="issue #15's Must asks no flagged stretch longer than 10 s on either side; a pessimistic one "
-    "remains (two 10 s windows at 150-168 s where the fixes' NIS is 5-10x below its expectation: the "
-    "speed's random walk, which the outages need, is wider than this steady stretch)",
-    strict=True,
-)
 def test_katwijk_default_run_is_flagged_nowhere_for_long(katwijk):
+    """Issue #15's Must: no flagged stretch longer than 10 s on either side. A pessimistic one of
+    17 s (157-174 s, the fixes' NIS 5-10x below its expectation on a steady stretch) went when the
+    speed's wander was learnt from the fixes (``velocity_noise_adapt_s``); with it off it is back."""
     res = F.run(katwijk["log"], ("imu", "gnss"), params=katwijk["params"])
     assert all(b - a <= 10.0 for _, a, b in res.flagged())
+    fixed = F.FilterParams(**{**katwijk["params"].to_dict(), "velocity_noise_adapt_s": 0.0})
+    off = F.run(katwijk["log"], ("imu", "gnss"), params=fixed)
+    assert any(b - a > 10.0 for _, a, b in off.flagged(side="low"))
 
 
 # --- the monitor, the start, the errors ------------------------------------------------------

@@ -325,7 +325,8 @@ class FilterParams:
     ``still_window_s``, ``still_gyro_ratio``, ``still_accel_ratio``, ``still_shift_ratio``,
     ``still_odometry_speed``, ``still_odometry_rate``, ``manoeuvre_s``,
     ``manoeuvre_acceleration_sigma``, ``manoeuvre_velocity_noise``, ``manoeuvre_window_s``,
-    ``manoeuvre_probability``; the gates ``gate_gyro``, ``gate_accel``, ``gate_inclinometer``,
+    ``manoeuvre_probability``, ``velocity_noise_adapt_s``, ``velocity_noise_min_scale`` (the speed's
+    wander learnt from the position fixes); the gates ``gate_gyro``, ``gate_accel``, ``gate_inclinometer``,
     ``gate_odometry``, ``gate_vme``, ``gate_position``, ``gate_zero_velocity``,
     ``gate_nonholonomic`` (NIS thresholds or None).
 
@@ -363,6 +364,10 @@ class RoverFilter:
     @property
     def y(self) -> F64:
         """The information vector ``(30,)``."""
+    @property
+    def velocity_scale(self) -> float:
+        """The scale on ``velocity_noise`` learnt from the position fixes' NIS, in
+        ``[velocity_noise_min_scale, 1]``."""
     @property
     def clone_time(self) -> float | None:
         """The time of the image whose pose the clone holds (None before the first image)."""

@@ -20,6 +20,11 @@ How the IMU enters (``gyro_input``, ``accel_input`` in :class:`FilterParams`):
   and vibration, not accelerations. Where they stand out of their noise (a start, a stop, an edge)
   the acceleration opens to ``manoeuvre_acceleration_sigma`` for ``manoeuvre_s``. With
   ``accel_input=True`` they drive the velocity instead.
+- ``velocity_noise`` is the most a rover's speed may wander; the position fixes say how much it
+  does: the noise is scaled by an exponential mean (over ``velocity_noise_adapt_s``, 15 s) of the
+  fixes' NIS per degree of freedom, kept in ``[velocity_noise_min_scale, 1]`` (a steady stretch
+  narrows it; it never widens past the parameter, so a fix jump stays visible to the monitor).
+  Katwijk: without it the fixes' NIS on a steady 17 s stretch was 5-10x below its expectation.
 
 Sensors (each an additive information contribution):
 

@@ -285,6 +285,8 @@ fn fields() -> Vec<Field> {
         "manoeuvre_velocity_noise" => constraints.manoeuvre_velocity_noise;
         "manoeuvre_window_s" => constraints.manoeuvre_window_s;
         "manoeuvre_probability" => constraints.manoeuvre_probability;
+        "velocity_noise_adapt_s" => constraints.velocity_noise_adapt_s;
+        "velocity_noise_min_scale" => constraints.velocity_noise_min_scale;
     ]);
     out.extend(gate_fields![
         "gate_gyro" => gyro;
@@ -590,6 +592,13 @@ impl PyRoverFilter {
             .with(py, |f| f.filter().information_vector())?
             .or_fusion_error(py)?;
         Ok(vector_to_py(py, y.iter().copied().collect()))
+    }
+
+    /// The scale on `velocity_noise` learnt from the position fixes' NIS, in
+    /// `[velocity_noise_min_scale, 1]` (1 before any fix, or with `velocity_noise_adapt_s = 0`).
+    #[getter]
+    fn velocity_scale(&self, py: Python<'_>) -> PyResult<f64> {
+        self.inner.with(py, |f| f.velocity_scale())
     }
 
     /// The time of the image whose pose the clone holds (None before the first image).

@@ -55,6 +55,11 @@ pub struct RoverFilter {
     manoeuvre_onset: f64,
     /// The time of the last odometry measurement (the non-holonomic constraint stands in for one).
     last_odometry: f64,
+    /// The speed's wander learnt from the fixes (see [`Constraints::velocity_noise_adapt_s`]): the
+    /// scale on `velocity_noise`, the last fix's time, and the parameters with the scale applied.
+    velocity_scale: f64,
+    last_fix: f64,
+    scaled_params: ModelParams,
     /// The prediction's workspace, reused.
     step: Box<propagate::Step>,
 }
@@ -106,7 +111,6 @@ impl RoverFilter {
         }
         Ok(RoverFilter {
             filter: Eif30::new(x0, p0)?,
-            params,
             gates,
             constraints,
             t: t0,
@@ -120,6 +124,10 @@ impl RoverFilter {
             manoeuvre_threshold: Vec::new(),
             manoeuvre_onset: super::monitor::chi2_quantile(constraints_probability, 3),
             last_odometry: f64::NEG_INFINITY,
+            velocity_scale: 1.0,
+            last_fix: f64::NEG_INFINITY,
+            scaled_params: params.clone(),
+            params,
             step: Box::default(),
         })
     }
@@ -178,8 +186,13 @@ impl RoverFilter {
             });
         }
         let clone = self.clone_pending && !same;
+        let base = if self.velocity_scale < 1.0 {
+            &self.scaled_params
+        } else {
+            &self.params
+        };
         if self.manoeuvring(t) {
-            let mut p = self.params.clone();
+            let mut p = base.clone();
             p.accel.sigma = p
                 .accel
                 .sigma
@@ -189,14 +202,7 @@ impl RoverFilter {
                 .max(self.constraints.manoeuvre_velocity_noise);
             propagate::predict_into(&p, self.filter.x(), dt, clone, driven, &mut self.step);
         } else {
-            propagate::predict_into(
-                &self.params,
-                self.filter.x(),
-                dt,
-                clone,
-                driven,
-                &mut self.step,
-            );
+            propagate::predict_into(base, self.filter.x(), dt, clone, driven, &mut self.step);
         }
         self.filter.predict(&self.step)?;
         if clone {
@@ -484,7 +490,31 @@ impl RoverFilter {
             lever_arm: self.params.lever_arm,
             antenna: self.params.antenna,
         };
-        self.apply(t, &m, &position, self.gates.position)
+        let r = self.apply(t, &m, &position, self.gates.position)?;
+        if r.accepted {
+            self.learn_velocity_noise(t, r.nis / 3.0);
+        }
+        Ok(r)
+    }
+
+    /// The scale on the velocity's noise, learnt from the fixes (1: the parameter as given).
+    pub fn velocity_scale(&self) -> f64 {
+        self.velocity_scale
+    }
+
+    /// Moves the velocity noise's scale towards a fix's NIS per degree of freedom, by the weight
+    /// of the time since the last fix in an exponential mean over `velocity_noise_adapt_s`.
+    fn learn_velocity_noise(&mut self, t: f64, nis_per_dof: f64) {
+        let c = &self.constraints;
+        let since = t - self.last_fix;
+        self.last_fix = t;
+        if c.velocity_noise_adapt_s <= 0.0 || !since.is_finite() || !nis_per_dof.is_finite() {
+            return;
+        }
+        let w = 1.0 - (-since / c.velocity_noise_adapt_s).exp();
+        let s = self.velocity_scale + w * (nis_per_dof - self.velocity_scale);
+        self.velocity_scale = s.clamp(c.velocity_noise_min_scale, 1.0);
+        self.scaled_params.velocity_noise = self.params.velocity_noise * self.velocity_scale;
     }
 
     /// Any other sensor: `z`, `h(x)` evaluated at the current mean (after predicting to `t`; call
@@ -546,6 +576,53 @@ mod tests {
             let est = f.x()[idx::BG + i];
             assert!((est - b).abs() < 3e-4, "bias {i}: {est} vs {b}");
         }
+    }
+
+    /// Drives straight at 0.2 m/s with a perfect IMU and fixes every 3 s on the true path, the
+    /// `k`-th displaced by `jump(k)` m sideways; returns the velocity scale after each fix.
+    fn scale_under_fixes(c: Constraints, jump: impl Fn(usize) -> f64) -> Vec<f64> {
+        let mut p0 = DMatrix::identity(idx::N, idx::N) * 1e-6;
+        for i in idx::BG..idx::BG + 3 {
+            p0[(i, i)] = 1e-8;
+        }
+        let mut x0 = DVector::zeros(idx::N);
+        x0[idx::V] = 0.2;
+        let params = ModelParams::default();
+        let mut f =
+            RoverFilter::with_constraints(0.0, x0, &p0, params, Gates::default(), c).unwrap();
+        let cov = DMatrix::identity(3, 3) * 1e-4;
+        let mut out = Vec::new();
+        for k in 1..=9000 {
+            let t = k as f64 * 0.01;
+            // the drive's vibration (zero mean), so that the still detector sees a moving rover
+            let (a, w) = (0.3 * (37.0 * t).sin(), 0.01 * (53.0 * t).sin());
+            f.update_imu(t, [w, w, w], [a, a, 9.81 + a]).unwrap();
+            if k % 300 == 0 {
+                let n = k / 300;
+                f.update_position(t, [0.2 * t, jump(n), 0.0], &cov).unwrap();
+                out.push(f.velocity_scale());
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_steady_drive_narrows_the_speeds_wander_and_a_jump_does_not_widen_it() {
+        // fixes on the path: the NIS is far below its expectation, the scale falls to its floor
+        let c = Constraints::default();
+        let steady = scale_under_fixes(c.clone(), |_| 0.0);
+        // the first fix only starts the clock
+        assert!(steady[0] == 1.0 && steady[1] < 1.0 && steady.windows(2).all(|w| w[1] <= w[0]));
+        assert!((steady.last().unwrap() - c.velocity_noise_min_scale).abs() < 1e-12);
+        // fixes 0.5 m off from the 10th on: the NIS is huge, and the scale stays at most 1
+        let jumped = scale_under_fixes(c.clone(), |n| if n >= 10 { 0.5 } else { 0.0 });
+        assert!(jumped[12] > steady[12] && jumped.iter().all(|&s| s <= 1.0));
+        // switched off, the parameter is used as given
+        let off = Constraints {
+            velocity_noise_adapt_s: 0.0,
+            ..c
+        };
+        assert!(scale_under_fixes(off, |_| 0.0).iter().all(|&s| s == 1.0));
     }
 
     #[test]

@@ -22,8 +22,9 @@
 //! walk (`velocity_noise` 1.5e-3 m²/s³), the accelerometers mostly measure the tilt, and the
 //! acceleration opens to `manoeuvre_acceleration_sigma` where they stand out of their noise: a
 //! start, a stop, a wheel hitting an edge (see [`super::still::Constraints`]). Measured on Katwijk
-//! with fixes withheld, every 10 s and 30 s window at 5 s steps: 0.31 and 1.46 m at the outages'
-//! ends against 0.48 and 2.25 m for extrapolating the last two fixes. With `accel_input = true` the
+//! with fixes withheld, every 10 s and 30 s window at 5 s steps: 0.31 and 1.56 m at the outages'
+//! ends against 0.48 and 2.25 m for extrapolating the last two fixes. Where position fixes come in,
+//! the speed's wander is learnt from them ([`super::still::Constraints::velocity_noise_adapt_s`]). With `accel_input = true` the
 //! accelerometers drive the velocity instead (`a = R (accel - ba) - g e_z`), as for a vehicle whose
 //! accelerations are large against its sensor errors.
 

@@ -69,6 +69,15 @@ pub struct Constraints {
     pub manoeuvre_velocity_noise: f64,
     pub manoeuvre_window_s: f64,
     pub manoeuvre_probability: f64,
+    /// The speed's wander learnt from the position fixes: the velocity's white noise density is
+    /// `velocity_noise` times a scale in `[velocity_noise_min_scale, 1]` that follows the fixes'
+    /// NIS per degree of freedom (an exponential mean over `velocity_noise_adapt_s`, s; 0 turns it
+    /// off). `velocity_noise` is what a rover's speed may wander; on a steady stretch the fixes
+    /// show it wanders less, and a filter kept at the bound is pessimistic there (Katwijk,
+    /// 157-174 s: the fixes' NIS 5-10x below its expectation). The scale never rises above 1, so a
+    /// fix jump is not absorbed into the process noise: the monitor still sees it.
+    pub velocity_noise_adapt_s: f64,
+    pub velocity_noise_min_scale: f64,
 }
 
 impl Default for Constraints {
@@ -80,10 +89,11 @@ impl Default for Constraints {
             zero_velocity_sigma: 0.01,
             zero_rate_sigma: 1e-4,
             nonholonomic_sigma_y: 0.02,
-            // loose: an IMU pitched against the chassis (Katwijk: 2.4 deg at rest) sees the
-            // chassis' own velocity with a vertical part, and a tight constraint reads the speed
-            // from the pitch (0.02 m/s: the speed 30 s into a fix outage 30 % low)
-            nonholonomic_sigma_z: 0.1,
+            // an IMU pitched against the chassis (Katwijk: 2.4 deg at rest) sees the chassis' own
+            // velocity with a vertical part (7 mm/s at 0.17 m/s): 0.03 m/s covers it and keeps the
+            // vertical consistent (Katwijk: the fixes' z innovations 0.57 of their sigma at
+            // 0.1 m/s, 1.08 at 0.03; the 30 s outages unchanged, 1.46 -> 1.49 m)
+            nonholonomic_sigma_z: 0.03,
             constraint_period_s: 0.1,
             still_window_s: 0.3,
             still_gyro_ratio: 2.0,
@@ -96,6 +106,8 @@ impl Default for Constraints {
             manoeuvre_velocity_noise: 0.0,
             manoeuvre_window_s: 0.1,
             manoeuvre_probability: 0.999,
+            velocity_noise_adapt_s: 15.0,
+            velocity_noise_min_scale: 0.1,
         }
     }
 }
@@ -124,6 +136,20 @@ impl Constraints {
             check_range(name, v, 0.0, 1e6, true)?;
         }
         check_range("manoeuvre_s", self.manoeuvre_s, 0.0, 1e6, false)?;
+        check_range(
+            "velocity_noise_adapt_s",
+            self.velocity_noise_adapt_s,
+            0.0,
+            1e6,
+            false,
+        )?;
+        check_range(
+            "velocity_noise_min_scale",
+            self.velocity_noise_min_scale,
+            0.0,
+            1.0,
+            true,
+        )?;
         check_range(
             "manoeuvre_velocity_noise",
             self.manoeuvre_velocity_noise,
