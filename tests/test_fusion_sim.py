@@ -59,9 +59,13 @@ def test_the_imu_improves_odometry_on_average_and_in_most_runs(runs):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue #15's Must: at least as good in every run; measured worse in 6 of 21 (the 2 cm block's three "
-    "runs, 5-6 -> 7-9 mm, where odometry alone ends within millimetres; the 11.6 cm block, seed 0, 37 -> 39 mm; "
-    "random ground 2 and 3, 16 -> 44 and 14 -> 30 mm, a heading the gyro bias turns by 1-2 deg)",
+    reason="issue #15's Must: at least as good in every run; measured worse in 4 of 21 on main at 39ec3bb (the "
+    "2 cm block, seeds 0 and 1, 5.3 -> 6.7 and 4.2 -> 4.9 mm, where odometry alone ends within millimetres; random "
+    "ground 2 and 3, 16.7 -> 43.0 and 20.9 -> 29.9 mm). Measured causes: on random ground 3D-Odometry's yaw rate "
+    "is biased by skid (mean -0.8 to -4.1 mrad/s against the truth), as large as the gyro's z bias and not "
+    "separable from it while the rover never stands (the simulated runs start driving at t = 0); with the true "
+    "biases given, random 2 and 3 still end 25 and 29 mm off, the fused along-track 21-24 mm long, from the "
+    "odometry scale states (frozen: 14 mm on average)",
 )
 def test_the_imu_is_at_least_as_good_in_every_run(runs):
     assert all(ef <= eo for eo, ef in runs.values())
