@@ -64,6 +64,14 @@ def _case(log) -> dict:
     }
 
 
+def _lost(case: dict) -> str:
+    """Where VME had no motion (its tracks lost, the chain held the last motion), say so: the drift
+    then measures the hold, not VME (Terrain.rocks(seed=6): the rover drops off a rock, pitching
+    18-20 deg between images, and both VMEs lose their tracks)."""
+    held = case["failed"]
+    return f"; VME lost its tracks on {len(held)} pair(s) {held} (the chain held the last motion)" if held else ""
+
+
 def run_vme(ctx: Context) -> ExperimentResult:
     runs = {
         "rocks": (Terrain.rocks(seed=ctx.seed + 3, size=8.0), [(1.0, 0.0)] if ctx.quick else [(1.5, 0.0), (3.0, 0.3)])
@@ -95,7 +103,7 @@ def run_vme(ctx: Context) -> ExperimentResult:
         "S5.vme_better",
         f"over {cases['rocks']['path_length_m']:.2f} m of rough ground: VME drift {r['solero_vme']:.3f} % "
         f"(OpenCV reference {r['opencv_reference']:.3f} %), 3D-Odometry {r['odometry_3d']:.2f} %; "
-        f"VME at {cases['rocks']['log'].meta['rates_hz']['stereo']:g} Hz vs odometry at 50 Hz",
+        f"VME at {cases['rocks']['log'].meta['rates_hz']['stereo']:g} Hz vs odometry at 50 Hz" + _lost(cases["rocks"]),
         holds,
         f"Terrain.rocks(seed={ctx.seed + 3}), 0.1 m/s, default sensor noise; drift = final position error / distance.",
     )
