@@ -72,3 +72,46 @@ def test_the_report_refuses_what_is_not_a_simulator_log():
     del log.meta["joint_ranges"]
     with pytest.raises(InputError, match="joint_ranges"):
         contact_report(log)
+
+
+def _summary_numpy(wheel, point, normal, fn):
+    """The per-wheel sums as the simulator computed them in numpy before the Rust kernel."""
+    force = np.array([fn[wheel == w].sum() for w in range(6)])
+    out_p, out_n, spread = np.zeros((6, 3)), np.zeros((6, 3)), np.zeros(6)
+    for w in range(6):
+        m = wheel == w
+        if not m.any():
+            continue
+        wt = fn[m] if force[w] > 1e-6 else np.ones(m.sum())
+        out_p[w] = (wt[:, None] * point[m]).sum(0) / wt.sum()
+        n = (wt[:, None] * normal[m]).sum(0)
+        out_n[w] = n / np.linalg.norm(n)
+        if m.sum() > 1:
+            spread[w] = np.arccos(np.clip((normal[m] @ normal[m].T).min(), -1, 1))
+    return force, out_p, out_n, spread
+
+
+def test_the_contact_summary_kernel_agrees_with_numpy_and_names_bad_input():
+    """``_core.wheel_contact_summary`` (the simulator's per-cycle contact sums, in Rust since issue
+    #18) gives the numpy sums to rounding on random contacts, unloaded ones included."""
+    from solero import _core
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        k = int(rng.integers(0, 20))
+        wheel = rng.integers(0, 6, k).astype(np.int64)
+        point = rng.normal(size=(k, 3))
+        normal = rng.normal(size=(k, 3))
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        fn = np.where(rng.random(k) < 0.3, 0.0, rng.uniform(0, 50, k))
+        force, p, n, count, spread = _core.wheel_contact_summary(wheel, point, normal, fn)
+        ref = _summary_numpy(wheel, point, normal, fn)
+        assert np.array_equal(count, np.bincount(wheel, minlength=6))
+        for a, b in zip((force, p, n, spread), ref, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-7)
+    with pytest.raises(InputError, match="wheel"):
+        _core.wheel_contact_summary(np.array([6]), np.zeros((1, 3)), np.array([[0.0, 0, 1]]), np.ones(1))
+    with pytest.raises(InputError, match="wheel"):
+        _core.wheel_contact_summary(np.array([0.0]), np.zeros((1, 3)), np.array([[0.0, 0, 1]]), np.ones(1))
+    with pytest.raises(InputError, match="normal_force"):
+        _core.wheel_contact_summary(np.array([0]), np.zeros((1, 3)), np.array([[0.0, 0, 1]]), np.ones(2))

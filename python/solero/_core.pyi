@@ -178,6 +178,19 @@ def wheel_setpoints(geometry: RoverGeometry, speed: float, curvature: float) -> 
         InputError: a non-finite speed or curvature.
     """
 
+def wheel_contact_summary(
+    wheel: np.ndarray, point: F64, normal: F64, normal_force: F64
+) -> tuple[F64, F64, F64, np.ndarray, F64]:
+    """The wheels' contacts summed per wheel (the simulator's truth): ``wheel`` ``(K,)`` int64 wheel
+    indices, ``point`` and ``normal`` ``(K, 3)`` (world frame, the normal from the ground to the
+    wheel), ``normal_force`` ``(K,)`` N. Returns ``force (6,)`` (N), ``point (6, 3)`` (force-weighted
+    mean, the plain mean without force), ``normal (6, 3)`` (unit, zero without a contact),
+    ``count (6,)`` and ``spread (6,)`` (the widest angle between two of a wheel's normals, rad).
+
+    Raises:
+        InputError: arrays of different lengths, a wheel index outside 0-5, or a non-finite value.
+    """
+
 def odometry_run(
     geometry: RoverGeometry,
     method: str,

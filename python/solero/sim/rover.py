@@ -571,19 +571,16 @@ class Rover:
         touches, the point is the nearest point and the normal is zero (unknown)."""
         m, d = self.model, self.data
         wheel, pos, nrm, _, fn = self._contact_arrays()
-        onehot = wheel[None, :] == np.arange(6)[:, None]  # (6, K)
-        # per wheel, one product: sum of fn, of fn * point, of fn * normal, of points, of normals, count
-        sums = onehot.astype(float) @ np.hstack(
-            [fn[:, None], fn[:, None] * pos, fn[:, None] * nrm, pos, nrm, np.ones((len(fn), 1))]
-        )
-        force = sums[:, 0]
-        point, normal = sums[:, 1:4], sums[:, 4:7]
-        point_plain, normal_plain = sums[:, 7:10], sums[:, 10:13]
-        count = sums[:, 13]
+        # per wheel: the force-weighted point and normal (plain means without force), the count,
+        # and how far apart its normals are (rad): 0 on one surface, large where the wheel
+        # touches two at once (the ground and a step's face), where no one contact angle
+        # describes the ground under it
+        force, point, normal, count, spread = _core.wheel_contact_summary(wheel.astype(np.int64), pos, nrm, fn)
         in_contact = count > 0
         # A wheel the collider reports no contact for may still touch: MuJoCo's heightfield
         # collider can miss a wheel that is into the ground by a tenth of a millimetre. Ask for
-        # the distance (only then: it costs a fifth of a control cycle for six wheels).
+        # the distance (only then: it costs a fifth of a control cycle for six wheels). The point
+        # is then the nearest point, the normal zero (the log says "touching, direction unknown").
         if not in_contact.all():
             for w in np.flatnonzero(~in_contact):
                 gap = min(
@@ -593,26 +590,6 @@ class Rover:
                 if gap <= TOUCH_M:
                     in_contact[w] = True
                     point[w] = self._fromto[3:] if gap >= 0 else self._fromto[:3]
-                    count[w] = 1
-                    point_plain[w] = point[w]
-                    # no contact, no normal: left zero (the log says "touching, direction unknown")
-        loaded = force > 1e-6
-        unloaded = in_contact & ~loaded
-        point = np.where(
-            loaded[:, None],
-            point / np.where(loaded, force, 1.0)[:, None],
-            point_plain / np.maximum(count, 1.0)[:, None],
-        )
-        normal = np.where(unloaded[:, None], normal_plain, normal)
-        nn = np.sqrt(np.einsum("ij,ij->i", normal, normal))
-        known = in_contact & (nn > 0)
-        normal = np.where(known[:, None], normal / np.where(known, nn, 1.0)[:, None], normal)
-        # How far apart the wheel's contact normals are (rad): 0 on one surface; large where the
-        # wheel touches two at once (the ground and a step's face), where no one contact angle
-        # describes the ground under it.
-        cos = np.where(wheel[:, None] == wheel[None, :], nrm @ nrm.T, np.inf).min(axis=1, initial=np.inf)
-        lowest = np.where(onehot, cos[None, :], np.inf).min(axis=1, initial=np.inf)
-        spread = np.where(count > 1, np.arccos(np.clip(lowest, -1.0, 1.0)), 0.0)
         # Slip: rim speed against the wheel centre's speed along the rolling direction. The wheel
         # bodies' velocities at their frames (mj_objectVelocity's, world orientation): MuJoCo's
         # cvel is about the subtree centre of mass of each body's root.

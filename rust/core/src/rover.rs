@@ -13,6 +13,8 @@
 use nalgebra::Vector3;
 use thiserror::Error;
 
+pub mod contacts;
+
 /// Number of wheels.
 pub const N_WHEELS: usize = 6;
 

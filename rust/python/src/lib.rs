@@ -25,6 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("WHEEL_NAMES", solero_core::rover::WHEEL_NAMES.to_vec())?;
     m.add_class::<rover::PyRoverGeometry>()?;
     m.add_function(wrap_pyfunction!(rover::wheel_setpoints, m)?)?;
+    m.add_function(wrap_pyfunction!(rover::wheel_contact_summary, m)?)?;
     m.add_class::<odometry::PyOdometry>()?;
     m.add_class::<fusion::PyInformationFilter>()?;
     m.add_class::<fusion::PyFilterParams>()?;

@@ -211,3 +211,56 @@ pub fn wheel_setpoints<'py>(
         s.steer_rear,
     ))
 }
+
+/// The wheels' contacts summed per wheel (the simulator's truth, `solero_core::rover::contacts`):
+/// `wheel` `(K,)` int64 wheel indices, `point` and `normal` `(K, 3)` (world frame, the normal from
+/// the ground to the wheel), `normal_force` `(K,)` N. Returns `(force (6,), point (6, 3), normal
+/// (6, 3), count (6,), spread (6,))`.
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+pub fn wheel_contact_summary<'py>(
+    py: Python<'py>,
+    wheel: &Bound<'py, PyAny>,
+    point: &Bound<'py, PyAny>,
+    normal: &Bound<'py, PyAny>,
+    normal_force: &Bound<'py, PyAny>,
+) -> PyResult<(
+    Bound<'py, numpy::PyArray1<f64>>,
+    Bound<'py, numpy::PyArray2<f64>>,
+    Bound<'py, numpy::PyArray2<f64>>,
+    Bound<'py, numpy::PyArray1<i64>>,
+    Bound<'py, numpy::PyArray1<f64>>,
+)> {
+    use numpy::{PyArray1, PyArrayMethods};
+    let w = wheel.cast::<PyArray1<i64>>().map_err(|_| {
+        input_error(
+            py,
+            "wheel: expected an int64 array of shape (K,)".to_string(),
+        )
+    })?;
+    let w = w.readonly();
+    let idx = w
+        .as_array()
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            usize::try_from(v).map_err(|_| {
+                input_error(
+                    py,
+                    format!("wheel[{i}]: expected a wheel index >= 0, got {v}"),
+                )
+            })
+        })
+        .collect::<PyResult<Vec<usize>>>()?;
+    let p = crate::arrays::rows::<3>(point, "point")?;
+    let n = crate::arrays::rows::<3>(normal, "normal")?;
+    let f = crate::arrays::vector(normal_force, "normal_force")?;
+    let s = solero_core::rover::contacts::contact_summary(&idx, &p, &n, &f).or_input_error(py)?;
+    Ok((
+        crate::arrays::vector_to_py(py, s.force.to_vec()),
+        crate::arrays::rows_to_py(py, &s.point),
+        crate::arrays::rows_to_py(py, &s.normal),
+        PyArray1::from_vec(py, s.count.iter().map(|&c| c as i64).collect()),
+        crate::arrays::vector_to_py(py, s.spread.to_vec()),
+    ))
+}
