@@ -176,6 +176,21 @@ fn bench(c: &mut Criterion) {
                 .expect("update"),
         );
     });
+    // The same cycle on one filter run continuously, as a control loop runs it (the readings of
+    // `imu`, the time advancing): its matrices stay in the cache. `cycle/predict_imu_odometry`
+    // above starts every iteration from a fresh clone, whose memory criterion prepares in batches
+    // ahead of the timing, so that each cycle meets it cold: it times the cycle plus the cache
+    // misses of a filter that has just been copied.
+    group.bench_function("cycle/steady", |b| {
+        let mut f = base.clone();
+        let mut t = f.time();
+        b.iter(|| {
+            t += dt;
+            let (gyro, accel) = imu(t);
+            black_box(f.update_imu(t, gyro, accel).expect("update"));
+            black_box(f.update_odometry(t, [0.1, 0.0, 0.0], 0.02).expect("update"));
+        })
+    });
     group.bench_function("run_1s_200hz", |b| {
         b.iter_batched(
             || (start(), log.clone()),
