@@ -190,6 +190,7 @@ def bench_vme(waypoints, repeat: int) -> dict:
     rows = {}
     for name, make in (
         ("solero", lambda: vision.StereoVME(cam)),
+        ("solero_two_threads", lambda: vision.StereoVME(cam, threads=2)),
         ("reference", lambda: opencv_vme.OpenCVStereoVO(cam)),
     ):
         med, est = bench_vision.timed(make, log.stereo, repeat)
@@ -203,6 +204,8 @@ def bench_vme(waypoints, repeat: int) -> dict:
         "size": f"{cam.width}x{cam.height}",
         "path_m": float(path_length),
         "solero": rows["solero"],
+        "solero_two_threads": rows["solero_two_threads"],
+        "two_threads_ratio": rows["solero_two_threads"]["s"] / rows["reference"]["s"],
         "reference": rows["reference"],
     }
 
@@ -325,7 +328,8 @@ def markdown(res: dict) -> str:
             f"| VME per pair, {w['pairs']} pairs {w['size']} | {fmt_time(w['solero_s'])} | {fmt_time(w['reference_s'])} "
             f"(OpenCV ORB + PnP RANSAC) | {w['ratio']:.3f} | {w['path_m']:.2f} m; drift {s['drift_percent']:.3f} % vs "
             f"{r['drift_percent']:.3f} %, median step error {s['median_step_error_m'] * 1e3:.2f} vs "
-            f"{r['median_step_error_m'] * 1e3:.2f} mm, failed {s['failed']} vs {r['failed']} |"
+            f"{r['median_step_error_m'] * 1e3:.2f} mm, failed {s['failed']} vs {r['failed']}; with "
+            f"`threads=2` {fmt_time(w['solero_two_threads']['s'])} ({w['two_threads_ratio']:.3f}) |"
         )
     mo = res.get("motion")
     if mo and "skipped" in mo:

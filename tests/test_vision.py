@@ -283,9 +283,9 @@ def test_zone_c_on_a_block_climb_the_few_track_estimates_are_flagged_and_they_ar
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured after the fork's stops changed the 11.6 cm climb (issue #16): solero's VME drifts 3.98 % "
-    "against OpenCV's 2.71 % over the block climb (it was the lower before); on rocks it stays 0.028 % against "
-    "0.33 % (S5.vme_better)",
+    reason="measured after the fork's stops changed the 11.6 cm climb (issue #16): solero's VME drifts 3.86 % "
+    "against OpenCV's 2.54 % over the block climb (2026-12-17, 2ba3aa8; it was the lower before); on rocks it "
+    "stays 0.093 % against 0.48 % (S5.vme_better)",
 )
 def test_vme_drifts_no_more_than_opencv_over_a_block_climb(block_run):
     from solero.reference import opencv_vme
@@ -356,6 +356,24 @@ def test_images_are_read_in_place_and_any_layout_gives_the_same_motion(pair):
     b.process(0.0, wide[0][:, :640], wide[1][:, :640])  # strided views
     ea, eb = a.process(0.5, s.left[1], s.right[1]), b.process(0.5, wide[2][:, :640], wide[3][:, :640])
     assert ea.ok and np.array_equal(ea.translation, eb.translation)
+
+
+def test_two_threads_give_the_same_estimates_as_one(rover_run):
+    """``threads=2`` splits detection, the stereo search and tracking over both cores; the motions
+    are the same bits as with one thread, over the first pairs of the rocks run."""
+    s = rover_run.stereo
+    cam = vision.StereoCamera.from_calibration(rover_run.meta["stereo_camera"])
+    one, two = vision.StereoVME(cam), vision.StereoVME(cam, threads=2)
+    assert (one.threads, two.threads) == (1, 2)
+    for k in range(6):
+        a = one.process(float(s.t[k]), s.left[k], s.right[k])
+        b = two.process(float(s.t[k]), s.left[k], s.right[k])
+        assert a.ok == b.ok and a.n_inliers == b.n_inliers
+        if a.ok:
+            assert np.array_equal(a.translation, b.translation) and np.array_equal(a.covariance, b.covariance)
+    for bad in (0, 3, 1.5, True):
+        with pytest.raises(InputError, match="threads"):
+            vision.StereoVME(cam, threads=bad)
 
 
 def test_vision_imports_without_mujoco():

@@ -533,7 +533,7 @@ class StereoVME:
     before it, so the times must still increase in the order the calls run).
 
     Raises:
-        InputError: a bad camera or settings.
+        InputError: a bad camera or settings, or ``threads`` other than 1 or 2.
     """
 
     def __init__(
@@ -546,7 +546,11 @@ class StereoVME:
         width: int,
         height: int,
         params: dict[str, object] | None = None,
+        threads: int = 1,
     ) -> None: ...
+    @property
+    def threads(self) -> int:
+        """The threads each pair's stages use (1 or 2; the estimates do not depend on it)."""
     def process(self, t: float, left: npt.NDArray[np.uint8], right: npt.NDArray[np.uint8]) -> dict[str, object]:
         """One pair at time ``t`` (s), read in place with the GIL released; returns the estimate's
         fields as a dict.

@@ -445,15 +445,25 @@ class StereoVME:
     Args:
         camera: the rectified pair's :class:`StereoCamera`.
         params: :class:`VmeParams` (or a dict of some of its fields); default settings otherwise.
+        threads: 1 (default) or 2: the threads each pair's detection, stereo search and tracking
+            use. The estimates are the same bits either way. Two were 8 % faster per pair on an
+            idle 2-core machine and slower on a loaded one (the second thread not scheduled).
 
     Raises:
-        InputError: a bad camera or settings.
+        InputError: a bad camera or settings, or ``threads`` other than 1 or 2.
     """
 
-    def __init__(self, camera: StereoCamera, params: VmeParams | Mapping | None = None) -> None:
+    def __init__(self, camera: StereoCamera, params: VmeParams | Mapping | None = None, *, threads: int = 1) -> None:
         self.camera = _camera(camera)
         self.params = params if isinstance(params, VmeParams) else VmeParams(**(_params(params) or {}))
-        self._core = _core.StereoVME(*self.camera._args(), self.params.to_dict())
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads not in (1, 2):
+            raise InputError(f"threads: expected 1 or 2, got {threads!r}")
+        self._core = _core.StereoVME(*self.camera._args(), self.params.to_dict(), int(threads))
+
+    @property
+    def threads(self) -> int:
+        """The threads each pair's stages use."""
+        return int(self._core.threads)
 
     def process(self, t: float, left: np.ndarray, right: np.ndarray) -> MotionEstimate:
         """The motion from the previous pair to this one.
@@ -542,6 +552,7 @@ def run(
     params: VmeParams | Mapping | None = None,
     frame: str = "body",
     initial_pose: object | None = None,
+    threads: int = 1,
 ) -> VmeRun:
     """The stereo VME over a log's ``stereo`` stream (``left``, ``right`` ``(N, H, W)`` uint8).
 
@@ -554,6 +565,7 @@ def run(
         initial_pose: ``(7,)`` pose of that frame's origin at the first pair, world frame (default:
             ``log.meta["initial_pose"]`` carried to the camera by ``body_from_left``, else the
             origin).
+        threads: 1 or 2 (see :class:`StereoVME`).
 
     Returns:
         A :class:`VmeRun`: poses chained as ``world_from_k = world_from_{k-1} @ a_from_b``.
@@ -585,7 +597,7 @@ def run(
         start = _matrix_from_pose(initial_pose, "initial_pose")
     world_from_cam = start if frame == "camera" else start @ body_from_cam
     stereo = log.stereo
-    vme = StereoVME(cam, params)
+    vme = StereoVME(cam, params, threads=threads)
     estimates = [vme.process(float(stereo.t[k]), stereo.left[k], stereo.right[k]) for k in range(stereo.n)]
     traj, held = _chain(stereo.t, estimates, world_from_cam, body_from_cam, frame, f"stereo VME ({frame})")
     return VmeRun(traj, estimates, held)

@@ -200,7 +200,7 @@ pub struct PyStereoVme {
 #[pymethods]
 impl PyStereoVme {
     #[new]
-    #[pyo3(signature = (fx, fy, cx, cy, baseline_m, width, height, params=None))]
+    #[pyo3(signature = (fx, fy, cx, cy, baseline_m, width, height, params=None, threads=1))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -212,12 +212,27 @@ impl PyStereoVme {
         width: usize,
         height: usize,
         params: Option<&Bound<'_, PyDict>>,
+        threads: i64,
     ) -> PyResult<Self> {
         let cam = camera(py, fx, fy, cx, cy, baseline_m, width, height)?;
         let p = params_from(py, params)?;
+        if !(1..=2).contains(&threads) {
+            return Err(input_error(
+                py,
+                format!("threads: expected 1 or 2, got {threads}"),
+            ));
+        }
+        let mut vme = StereoVme::new(cam, p).or_input_error(py)?;
+        vme.set_threads(threads as usize);
         Ok(PyStereoVme {
-            inner: Locked::new("StereoVME", StereoVme::new(cam, p).or_input_error(py)?),
+            inner: Locked::new("StereoVME", vme),
         })
+    }
+
+    /// The threads each pair's stages use (1 or 2; the estimates do not depend on it).
+    #[getter]
+    fn threads(&self, py: Python<'_>) -> PyResult<usize> {
+        self.inner.with(py, |vme| vme.threads())
     }
 
     /// One rectified pair at time `t` (s); returns the estimate as a dict.
