@@ -446,8 +446,9 @@ class StereoVME:
         camera: the rectified pair's :class:`StereoCamera`.
         params: :class:`VmeParams` (or a dict of some of its fields); default settings otherwise.
         threads: 1 (default) or 2: the threads each pair's detection, stereo search and tracking
-            use. The estimates are the same bits either way. Two were 8 % faster per pair on an
-            idle 2-core machine and slower on a loaded one (the second thread not scheduled).
+            use. The estimates are the same bits either way. Two took 3.06 ms per 640x480 pair
+            against one's 4.13 ms on an idle 2-core machine, and were slower on a loaded one (the
+            second thread not scheduled).
 
     Raises:
         InputError: a bad camera or settings, or ``threads`` other than 1 or 2.
