@@ -282,6 +282,23 @@ def test_controllers_drive_the_rover(name):
         assert c.flags.get("optimal", 0) > 0.9 * sum(c.flags.values()), c.flags
 
 
+def test_a_state_beyond_the_model_gives_the_speed_loops_torques_not_an_error(geometry):
+    """A fork read past pi/2 (a wheel jammed under an edge forced it 4 deg past its stop in a
+    simulated climb) or a rover tipping over is outside the quasi-static model: the controller
+    says so in its flag and returns finite torques, it does not end the run with an InputError."""
+    from solero.control import ControlInput
+
+    c = tr.PredictiveController(masses=part_masses(), fork_spring=fork_spring())
+    c.reset(geometry)
+    z = np.zeros(6)
+    for k, (fork, pitch) in enumerate([(0.0, 0.0), (-1.577, 0.0), (0.0, 1.45), (0.0, 0.0)]):
+        u = ControlInput(0.02 * (k + 1), 0.02, 0.1, 0.0, z, z, np.zeros(2), fork, np.zeros(2), 0.0, pitch, np.zeros(3))
+        out = c(u)
+        assert np.all(np.isfinite(out.torque))
+        beyond = abs(fork) >= tr.MODEL_FORK_RAD or abs(pitch) >= tr.MODEL_ATTITUDE_RAD
+        assert (c.last.flag == "infeasible" and "beyond the model" in c.last.reason) == beyond, c.last
+
+
 def test_controller_names_and_variants():
     assert tr.make_controller("predictive").variant == "full3d"
     assert tr.make_controller("predictive_paper").variant == "paper"

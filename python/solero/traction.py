@@ -339,6 +339,14 @@ def _check_gain(name: str, v: object, positive: bool = False) -> float:
     return float(v)
 
 
+#: The attitude (roll, pitch) and fork angle (rad) beyond which the controller does not ask the
+#: quasi-static model for torques (it refuses angles of pi/2 and more): a rover tipping over, or a
+#: fork forced past its stop (the simulated fork read -1.577 rad against its -1.500 rad stop when a
+#: wheel was jammed under an edge), gets the speed loop's torques alone that cycle.
+MODEL_ATTITUDE_RAD = 1.4
+MODEL_FORK_RAD = 1.55
+
+
 class PredictiveController:
     """The paper's slip-minimising controller (Fig. 5, Eq. 2-3).
 
@@ -473,12 +481,12 @@ class PredictiveController:
             in_contact=in_contact,
             fork_spring_torque_nm=self.fork_spring(u.fork),
         )
-        if max(abs(u.roll), abs(u.pitch)) < 1.4:
+        if max(abs(u.roll), abs(u.pitch)) < MODEL_ATTITUDE_RAD and abs(u.fork) < MODEL_FORK_RAD:
             res = self._optimizer.solve(state)
-        else:  # tipped over: no static equilibrium to optimise
+        else:  # tipped over, or the fork forced past its stop: no static equilibrium to optimise
             res = TorqueResult(
                 np.zeros(6), np.ones(6), np.zeros(6), np.zeros(6), np.zeros(0), math.inf, False, "infeasible",
-                f"attitude beyond the model's range (roll {u.roll:.2f}, pitch {u.pitch:.2f} rad)", 0, 0.0,
+                f"state beyond the model's range (roll {u.roll:.2f}, pitch {u.pitch:.2f}, fork {u.fork:.2f} rad)", 0, 0.0,
             )  # fmt: skip
         self.last = res
         self.solve_times.append(res.solve_time_s)
