@@ -158,9 +158,8 @@ def test_the_batch_filter_takes_any_event_order(rows, k):
     e = np.zeros(0)
     images = t[: k % (len(t) + 1)]
     empty = (e, e, np.zeros((0, 6)), np.zeros((0, 36)), e, np.zeros((0, 3)), np.zeros((0, 9)))
-    imu = np.hstack([gyro, accel])
     out = finite_or_refused(
-        lambda: _core.fusion_run(f, t, imu, e, np.zeros((0, 2)), e, np.zeros((0, 4)), images, *empty)
+        lambda: _core.fusion_run(f, t, gyro, accel, e, np.zeros((0, 2)), e, np.zeros((0, 4)), images, *empty)
     )
     if out is not None:
         assert np.all(np.isfinite(out["x"]))

@@ -169,11 +169,11 @@ def test_one_rover_filter_updated_from_eight_threads_ends_where_the_serial_updat
 def run_log(filt: F.RoverFilter) -> dict:
     """``fusion_run`` over 0.5 s of a still rover's IMU and inclinometer (100 Hz and 10 Hz)."""
     imu_t = np.arange(1, 51) * 0.01
-    imu = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 9.81], (50, 1))
+    gyro, accel = np.zeros((50, 3)), np.tile([0.0, 0.0, 9.81], (50, 1))
     incl_t = np.arange(1, 6) * 0.1
     incl = np.tile([0.01, -0.02], (5, 1))
     e = np.zeros(0)
-    return _core.fusion_run(filt, imu_t, imu, incl_t, incl, e, np.zeros((0, 4)), e, e, e, np.zeros((0, 6)),
+    return _core.fusion_run(filt, imu_t, gyro, accel, incl_t, incl, e, np.zeros((0, 4)), e, e, e, np.zeros((0, 6)),
                             np.zeros((0, 36)), e, np.zeros((0, 3)), np.zeros((0, 9)))  # fmt: skip
 
 

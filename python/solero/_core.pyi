@@ -416,7 +416,8 @@ class RoverFilter:
 def fusion_run(
     filter: RoverFilter,
     imu_t: F64,
-    imu: F64,
+    gyro: F64,
+    accel: F64,
     incl_t: F64,
     incl: F64,
     odo_t: F64,

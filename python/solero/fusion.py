@@ -640,10 +640,12 @@ def run(
             have = list(log.streams) if log is not None else []
             raise InputError(f"log: fusing {sensors} needs a {stream!r} stream; the log has {have}")
 
-    imu_t, imu = np.zeros(0), _empty(6)
+    # the log's arrays as they are (C-contiguous float64, read in place by the core): a long log's
+    # IMU is not copied into one (N, 6) array first
+    imu_t, gyro, accel = np.zeros(0), _empty(3), _empty(3)
     if "imu" in sensors:
         need("imu")
-        imu_t, imu = log.imu.t, np.column_stack([log.imu.gyro, log.imu.accel])
+        imu_t, gyro, accel = log.imu.t, log.imu.gyro, log.imu.accel
     incl_t, incl = np.zeros(0), _empty(2)
     if "inclinometer" in sensors:
         need("inclinometer")
@@ -708,7 +710,7 @@ def run(
     start["lever_arm"] = _lever_arm(params)
     if x0 is None or P0 is None:
         params, x_default, p_default = _start(
-            log, params, imu_t, imu, pos_t, pos, pos_cov, odometry, static_init, heading, float(t0), start
+            log, params, imu_t, gyro, accel, pos_t, pos, pos_cov, odometry, static_init, heading, float(t0), start
         )
         x0 = x_default if x0 is None else x0
         P0 = p_default if P0 is None else P0
@@ -722,7 +724,8 @@ def run(
     out = _core.fusion_run(
         f,
         c(imu_t, dtype=float),
-        c(imu, dtype=float),
+        c(gyro, dtype=float),
+        c(accel, dtype=float),
         c(incl_t, dtype=float),
         c(incl, dtype=float),
         c(odo_t, dtype=float),
@@ -863,7 +866,8 @@ def _start(
     log: SensorLog | None,
     params: _core.FilterParams,
     imu_t: np.ndarray,
-    imu: np.ndarray,
+    gyro: np.ndarray,
+    accel: np.ndarray,
     pos_t: np.ndarray,
     pos: np.ndarray,
     pos_cov: np.ndarray,
@@ -891,7 +895,7 @@ def _start(
     t_move = _first_motion(log, odometry, params)
     prefix = use & (imu_t < t_move)
     if static_init and prefix.sum() > 1:
-        al = static_alignment(imu_t[prefix], imu[prefix, :3], imu[prefix, 3:], params)
+        al = static_alignment(imu_t[prefix], gyro[prefix], accel[prefix], params)
     if al is not None:
         b = al["gyro_bias"]
         params = _with(params, gyro_bias_mean_x=b[0], gyro_bias_mean_y=b[1], gyro_bias_mean_z=b[2])
@@ -914,9 +918,7 @@ def _start(
         if heading == "auto":
             found = None
             if len(pos_t) and len(imu_t):
-                found = heading_from_course(
-                    imu_t[use], imu[use, :3], (pos_t, pos, pos_cov.reshape(-1, 3, 3)), al, params
-                )
+                found = heading_from_course(imu_t[use], gyro[use], (pos_t, pos, pos_cov.reshape(-1, 3, 3)), al, params)
             if found is not None:
                 yaw, yaw_sigma, how = float(found[0]), float(found[1]), "course"
             else:

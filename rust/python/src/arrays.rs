@@ -129,6 +129,30 @@ pub fn rows<'py, const C: usize>(obj: &Bound<'py, PyAny>, name: &str) -> PyResul
         .collect())
 }
 
+/// A 2-D float64 array `(N, cols)`, finite, checked and left in place: the caller reads it
+/// through `.as_array()` (a long log's readings are not copied into a vector first).
+pub fn rows_in_place<'py, const C: usize>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<numpy::PyReadonlyArray2<'py, f64>> {
+    let arr = obj.cast::<PyArray2<f64>>().map_err(|_| {
+        input_error(
+            obj.py(),
+            format!(
+                "{name}: expected a float64 array of shape (N, {C}), got {}",
+                describe(obj)
+            ),
+        )
+    })?;
+    let ro = arr.readonly();
+    {
+        let view: ArrayView2<f64> = ro.as_array();
+        expect_shape(view.shape(), &[None, Some(C)], name, obj)?;
+        check_finite(view.iter(), name, obj.py())?;
+    }
+    Ok(ro)
+}
+
 /// An `(N, 3)` array of points.
 pub fn points<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<Vector3<f64>>> {
     Ok(rows::<3>(obj, name)?

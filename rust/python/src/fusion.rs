@@ -777,13 +777,14 @@ fn times(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Vec<f64>> {
 /// detector's still intervals, the count of measurements before `t0` left out, and the NIS
 /// monitor's windows (`monitor_window_s`, two-sided `monitor_probability`).
 #[pyfunction]
-#[pyo3(signature = (filter, imu_t, imu, incl_t, incl, odo_t, odo, image_t, vme_t0, vme_t1, vme, vme_cov, pos_t, pos, pos_cov, output_every=1, skip_before_t0=true, monitor_window_s=10.0, monitor_probability=0.99, cmd_t=None, cmd=None))]
+#[pyo3(signature = (filter, imu_t, gyro, accel, incl_t, incl, odo_t, odo, image_t, vme_t0, vme_t1, vme, vme_cov, pos_t, pos, pos_cov, output_every=1, skip_before_t0=true, monitor_window_s=10.0, monitor_probability=0.99, cmd_t=None, cmd=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn fusion_run<'py>(
     py: Python<'py>,
     filter: &PyRoverFilter,
     imu_t: &Bound<'py, PyAny>,
-    imu: &Bound<'py, PyAny>,
+    gyro: &Bound<'py, PyAny>,
+    accel: &Bound<'py, PyAny>,
     incl_t: &Bound<'py, PyAny>,
     incl: &Bound<'py, PyAny>,
     odo_t: &Bound<'py, PyAny>,
@@ -824,8 +825,20 @@ pub fn fusion_run<'py>(
             "output_every: expected an integer >= 1, got 0".into(),
         ));
     }
-    let imu = rows::<6>(imu, "imu")?;
-    let imu_t = times(imu_t, "imu_t", imu.len())?;
+    let gyro = crate::arrays::rows_in_place::<3>(gyro, "gyro")?;
+    let accel = crate::arrays::rows_in_place::<3>(accel, "accel")?;
+    let (gyro, accel) = (gyro.as_array(), accel.as_array());
+    let n_imu = gyro.nrows();
+    if accel.nrows() != n_imu {
+        return Err(input_error(
+            py,
+            format!(
+                "accel: expected {n_imu} rows (one per gyro row), got {}",
+                accel.nrows()
+            ),
+        ));
+    }
+    let imu_t = times(imu_t, "imu_t", n_imu)?;
     let incl = rows::<2>(incl, "incl")?;
     let incl_t = times(incl_t, "incl_t", incl.len())?;
     let odo = rows::<4>(odo, "odo")?;
@@ -858,14 +871,13 @@ pub fn fusion_run<'py>(
         ));
     }
     let pos_t = times(pos_t, "pos_t", pos.len())?;
-    let mut events = Vec::with_capacity(
-        imu.len() + incl.len() + odo.len() + image_t.len() + vme.len() + pos.len(),
-    );
-    for (t, r) in imu_t.iter().zip(&imu) {
+    let mut events =
+        Vec::with_capacity(n_imu + incl.len() + odo.len() + image_t.len() + vme.len() + pos.len());
+    for ((t, g), a) in imu_t.iter().zip(gyro.rows()).zip(accel.rows()) {
         events.push(Event::Imu {
             t: *t,
-            gyro: [r[0], r[1], r[2]],
-            accel: [r[3], r[4], r[5]],
+            gyro: [g[0], g[1], g[2]],
+            accel: [a[0], a[1], a[2]],
         });
     }
     for (t, r) in incl_t.iter().zip(&incl) {
@@ -970,20 +982,13 @@ pub fn fusion_run<'py>(
     )?;
     d.set_item(
         "diag_nis",
-        vector_to_py(py, out.diagnostics.iter().map(|g| g.report.nis).collect()),
+        vector_to_py(py, out.diagnostics.iter().map(|g| g.nis).collect()),
     )?;
     d.set_item(
         "diag_accepted",
-        numpy::PyArray1::from_vec(
-            py,
-            out.diagnostics.iter().map(|g| g.report.accepted).collect(),
-        ),
+        numpy::PyArray1::from_vec(py, out.diagnostics.iter().map(|g| g.accepted).collect()),
     )?;
-    let dims: Vec<i64> = out
-        .diagnostics
-        .iter()
-        .map(|g| g.report.innovation.len() as i64)
-        .collect();
+    let dims: Vec<i64> = out.diagnostics.iter().map(|g| i64::from(g.dim)).collect();
     d.set_item("diag_dim", numpy::PyArray1::from_vec(py, dims))?;
     d.set_item("vme_unmatched", out.vme_unmatched)?;
     d.set_item("skipped_before_t0", out.skipped_before_t0)?;

@@ -151,12 +151,16 @@ pub fn run(
     }
     let mut distinct = 0usize;
     events.sort_by(|a, b| a.time().total_cmp(&b.time()).then(a.kind().cmp(&b.kind())));
+    // Reserved up front: grown by doubling, the outputs of a long log were copied into fresh
+    // memory again and again (10^6 IMU samples: a fifth of the run in the kernel's page clearing).
+    // Reserving touches no page; only what is written is faulted in.
+    let outputs = events.len() / options.output_every.max(1) + 2;
     let mut out = RunOutput {
-        t: Vec::new(),
-        x: Vec::new(),
-        var: Vec::new(),
-        pose_cov: Vec::new(),
-        diagnostics: Vec::new(),
+        t: Vec::with_capacity(outputs),
+        x: Vec::with_capacity(outputs),
+        var: Vec::with_capacity(outputs),
+        pose_cov: Vec::with_capacity(outputs),
+        diagnostics: Vec::with_capacity(2 * events.len()),
         vme_unmatched: 0,
         skipped_before_t0: before,
         still: Vec::new(),
@@ -183,18 +187,10 @@ pub fn run(
                 let rep = filter.update_imu(*t, *gyro, *accel)?;
                 let parts = [(Sensor::Gyro, rep.gyro), (Sensor::Accel, rep.accel)];
                 for (sensor, r) in parts.into_iter().filter_map(|(s, r)| r.map(|r| (s, r))) {
-                    out.diagnostics.push(Diagnostic {
-                        t: *t,
-                        sensor,
-                        report: r,
-                    });
+                    out.diagnostics.push(Diagnostic::of(*t, sensor, &r));
                 }
                 for (sensor, report) in rep.constraints {
-                    out.diagnostics.push(Diagnostic {
-                        t: *t,
-                        sensor,
-                        report,
-                    });
+                    out.diagnostics.push(Diagnostic::of(*t, sensor, &report));
                 }
                 None
             }
@@ -235,7 +231,7 @@ pub fn run(
             )),
         };
         if let Some((sensor, report)) = result {
-            out.diagnostics.push(Diagnostic { t, sensor, report });
+            out.diagnostics.push(Diagnostic::of(t, sensor, &report));
         }
         let last_at_t = events.get(k + 1).is_none_or(|n| n.time() != t);
         if last_at_t {

@@ -262,10 +262,10 @@ pub fn nis_windows(
         let mut samples: Vec<(f64, f64, usize)> = Vec::new();
         for d in diagnostics
             .iter()
-            .filter(|d| d.sensor == sensor && d.report.accepted)
+            .filter(|d| d.sensor == sensor && d.accepted)
         {
             if d.t - last >= spacing - 1e-9 {
-                samples.push((d.t, d.report.nis, d.report.innovation.len()));
+                samples.push((d.t, d.nis, usize::from(d.dim)));
                 last = d.t;
             }
         }

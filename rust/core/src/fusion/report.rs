@@ -84,12 +84,32 @@ impl Default for Gates {
     }
 }
 
-/// One update, as the diagnostics table records it.
-#[derive(Debug, Clone, PartialEq)]
+/// One update, as the diagnostics table records it: 24 bytes and no heap (a long batch records
+/// one per update; with the whole [`UpdateReport`] and its innovation vector, 10^6 IMU samples
+/// spent a fifth of their run having the kernel clear fresh pages).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Diagnostic {
     pub t: f64,
+    /// The normalised innovation squared.
+    pub nis: f64,
+    /// The measurement's dimension.
+    pub dim: u16,
     pub sensor: Sensor,
-    pub report: UpdateReport,
+    /// Whether the update was used (false: rejected by its gate).
+    pub accepted: bool,
+}
+
+impl Diagnostic {
+    /// The record of `report`, an update of `sensor` at `t`.
+    pub fn of(t: f64, sensor: Sensor, report: &UpdateReport) -> Self {
+        Diagnostic {
+            t,
+            nis: report.nis,
+            dim: report.innovation.len() as u16,
+            sensor,
+            accepted: report.accepted,
+        }
+    }
 }
 
 /// What one IMU sample did: the gyro and accelerometer updates (`None` where that half of the IMU
