@@ -61,11 +61,47 @@ def test_the_imu_improves_odometry_on_average_and_in_most_runs(runs):
     strict=True,
     reason="issue #15's Must: at least as good in every run; measured worse in 4 of 21 on main at 39ec3bb (the "
     "2 cm block, seeds 0 and 1, 5.3 -> 6.7 and 4.2 -> 4.9 mm, where odometry alone ends within millimetres; random "
-    "ground 2 and 3, 16.7 -> 43.0 and 20.9 -> 29.9 mm). Measured causes: on random ground 3D-Odometry's yaw rate "
-    "is biased by skid (mean -0.8 to -4.1 mrad/s against the truth), as large as the gyro's z bias and not "
-    "separable from it while the rover never stands (the simulated runs start driving at t = 0); with the true "
-    "biases given, random 2 and 3 still end 25 and 29 mm off, the fused along-track 21-24 mm long, from the "
-    "odometry scale states (frozen: 14 mm on average)",
+    "ground 2 and 3, 16.7 -> 43.0 and 20.9 -> 29.9 mm). On random ground 3D-Odometry's distance is 0.5 % long "
+    "(slip) and its heading errors happen to cancel it at the goal: with near-perfect sensors random 3 ends 22.5 mm "
+    "ahead fused against 2.7 mm for odometry, the fused heading 3x better (0.56 against 1.7 deg RMS); an IMU "
+    "cannot see a 0.5 mm/s speed error. On the straight blocks the gyro's z bias, unknown without a still phase, "
+    "costs the fused heading 0.15-0.3 deg where odometry's is 0.01-0.07 deg",
 )
 def test_the_imu_is_at_least_as_good_in_every_run(runs):
     assert all(ef <= eo for eo, ef in runs.values())
+
+
+def test_with_near_perfect_sensors_the_imu_fixes_the_heading_and_shows_odometrys_slip():
+    """Why a fused run can end farther from the goal than odometry alone (the xfail above): on
+    random ground with near-perfect sensors (the IMU's white noise at a tenth, every other error
+    off) the IMU makes the heading at least twice as good (measured 0.56 against 1.7 deg RMS on
+    ``Terrain.random(3)``), and odometry's distance, long by its slip, then shows along the track:
+    3D-Odometry's mean body speed is above the truth's, and the fused error at the goal lies along
+    the path (measured 22.5 mm ahead, against 2.7 mm for odometry, whose heading errors cancel)."""
+    from solero import _core
+    from solero.sim import SensorNoise
+    from solero.sim.sensors import ImuNoise
+
+    exact = SensorNoise.exact()
+    imu = ImuNoise(**{**{k: 0.0 for k in ImuNoise.__dataclass_fields__}, "gyro_density": 5e-5, "accel_density": 2e-4})
+    noise = SensorNoise(imu=imu, encoder=exact.encoder, angles=exact.angles, inclinometer=exact.inclinometer)
+    log = Rover(Terrain.random(3), seed=3, noise=noise).drive(RANDOM_GROUND_WAYPOINTS, speed=0.1, run_out=RUN_OUT_M)
+    odo = odometry.run(log, "3d")
+    fused = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odo).trajectory
+    yaw_true = _core.euler_zyx_from_quat(log.truth.quaternions)[:, 2]
+
+    def heading_rms(tr):
+        y = np.interp(log.truth.t, tr.t, np.unwrap(_core.euler_zyx_from_quat(tr.quaternions)[:, 2]))
+        return float(np.degrees(np.sqrt(np.mean(np.angle(np.exp(1j * (y - yaw_true))) ** 2))))
+
+    h_odo, h_fus = heading_rms(odo), heading_rms(fused)
+    v_odo = fusion.odometry_measurements(odo, 5)[1][:, 0].mean()
+    v_true = fusion.odometry_measurements(log.truth, 10)[1][:, 0].mean()
+    e = evaluate.position_errors(fused, log.truth)[1][-1]
+    d = log.truth.positions[-1, :2] - log.truth.positions[0, :2]
+    along = float(e[:2] @ d / np.linalg.norm(d))
+    print(f"\nheading RMS odometry {h_odo:.2f} -> fused {h_fus:.2f} deg; odometry speed {v_odo / v_true - 1:+.2%} "
+          f"against the truth; fused goal error {np.linalg.norm(e) * 1e3:.1f} mm, {along * 1e3:+.1f} mm along the path")  # fmt: skip
+    assert h_fus < 0.5 * h_odo
+    assert v_odo > v_true
+    assert along > 0.5 * np.linalg.norm(e)
