@@ -424,7 +424,7 @@ class Rover:
         self._fork_adr = self._s_fork.start
         self._steer_adr = np.array([sl.start for sl in self._s_steer])
         #: wheel index of each geom, -1 for geoms that are no wheel
-        self._wheel_of_geom = np.full(m.ngeom, -1)
+        self._wheel_of_geom = np.full(m.ngeom, -1, dtype=np.int64)  # int64: the contact summary reads it as is
         self._wheel_of_geom[self._wheel_geoms] = np.arange(6)
         # mj_contactForce reads an elliptic cone's force straight from efc_force; with condim 3
         # everywhere the wheels' forces are three consecutive efc rows (see _contact_forces).
@@ -575,7 +575,7 @@ class Rover:
         # and how far apart its normals are (rad): 0 on one surface, large where the wheel
         # touches two at once (the ground and a step's face), where no one contact angle
         # describes the ground under it
-        force, point, normal, count, spread = _core.wheel_contact_summary(wheel.astype(np.int64), pos, nrm, fn)
+        force, point, normal, count, spread = _core.wheel_contact_summary(wheel, pos, nrm, fn)
         in_contact = count > 0
         # A wheel the collider reports no contact for may still touch: MuJoCo's heightfield
         # collider can miss a wheel that is into the ground by a tenth of a millimetre. Ask for

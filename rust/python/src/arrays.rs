@@ -101,34 +101,6 @@ pub fn vector<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     Ok(view.to_vec())
 }
 
-/// A 2-D float64 array `(N, cols)`, finite, as rows.
-pub fn rows<'py, const C: usize>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<[f64; C]>> {
-    let arr = obj.cast::<PyArray2<f64>>().map_err(|_| {
-        input_error(
-            obj.py(),
-            format!(
-                "{name}: expected a float64 array of shape (N, {C}), got {}",
-                describe(obj)
-            ),
-        )
-    })?;
-    let ro = arr.readonly();
-    let view: ArrayView2<f64> = ro.as_array();
-    expect_shape(view.shape(), &[None, Some(C)], name, obj)?;
-    check_finite(view.iter(), name, obj.py())?;
-    Ok(view
-        .rows()
-        .into_iter()
-        .map(|r| {
-            let mut out = [0.0; C];
-            for (o, v) in out.iter_mut().zip(r.iter()) {
-                *o = *v;
-            }
-            out
-        })
-        .collect())
-}
-
 /// A 2-D float64 array `(N, cols)`, finite, checked and left in place: the caller reads it
 /// through `.as_array()` (a long log's readings are not copied into a vector first).
 pub fn rows_in_place<'py, const C: usize>(
@@ -151,6 +123,23 @@ pub fn rows_in_place<'py, const C: usize>(
         check_finite(view.iter(), name, obj.py())?;
     }
     Ok(ro)
+}
+
+/// A 2-D float64 array `(N, cols)`, finite, as rows.
+pub fn rows<'py, const C: usize>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<[f64; C]>> {
+    let ro = rows_in_place::<C>(obj, name)?;
+    Ok(ro
+        .as_array()
+        .rows()
+        .into_iter()
+        .map(|r| {
+            let mut out = [0.0; C];
+            for (o, v) in out.iter_mut().zip(r.iter()) {
+                *o = *v;
+            }
+            out
+        })
+        .collect())
 }
 
 /// An `(N, 3)` array of points.
