@@ -59,13 +59,13 @@ def test_the_imu_improves_odometry_on_average_and_in_most_runs(runs):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue #15's Must: at least as good in every run; measured worse in 4 of 21 on main at 39ec3bb (the "
-    "2 cm block, seeds 0 and 1, 5.3 -> 6.7 and 4.2 -> 4.9 mm, where odometry alone ends within millimetres; random "
-    "ground 2 and 3, 16.7 -> 43.0 and 20.9 -> 29.9 mm). On random ground 3D-Odometry's distance is 0.5 % long "
-    "(slip) and its heading errors happen to cancel it at the goal: with near-perfect sensors random 3 ends 22.5 mm "
-    "ahead fused against 2.7 mm for odometry, the fused heading 3x better (0.56 against 1.7 deg RMS); an IMU "
-    "cannot see a 0.5 mm/s speed error. On the straight blocks the gyro's z bias, unknown without a still phase, "
-    "costs the fused heading 0.15-0.3 deg where odometry's is 0.01-0.07 deg",
+    reason="issue #15's Must: at least as good in every run; measured worse in 3 of 21 on main (the 2 cm "
+    "block, seed 0, 5.3 -> 6.7 mm, where odometry alone ends within millimetres; random ground 2 and 3, 16.7 -> "
+    "42.0 and 20.9 -> 28.5 mm). On random ground 3D-Odometry's distance is 0.5 % long (slip) and its heading errors "
+    "happen to cancel it at the goal: with near-perfect sensors random 3 ends 22.5 mm ahead fused against 2.7 mm for "
+    "odometry, the fused heading 3x better (0.56 against 1.7 deg RMS); an IMU cannot see a 0.5 mm/s speed error. "
+    "On the straight blocks the gyro's z bias, unknown without a still phase, costs the fused heading 0.15-0.3 deg "
+    "where odometry's is 0.01-0.07 deg",
 )
 def test_the_imu_is_at_least_as_good_in_every_run(runs):
     assert all(ef <= eo for eo, ef in runs.values())

@@ -63,6 +63,40 @@ def test_a_circle_with_position_fixes_keeps_its_heading():
     assert np.all(np.abs(f.x[F.STATE["bg"]]) < 1e-4)
 
 
+def _circle_outage(params, v=0.18, w=0.05, fixes_until=20.0, outage=30.0, seed=0):
+    """A rover on a circle (``v`` m/s, ``w`` rad/s) with an IMU with white noise, 1 Hz fixes (1 cm)
+    until ``fixes_until`` and none for ``outage`` s: the speed and the horizontal error at its end."""
+    rng = np.random.default_rng(seed)
+    f = F.RoverFilter(0.0, *F.initial_state(velocity=[v, 0.0, 0.0], params=params), params)
+    for k in range(1, round((fixes_until + outage) * 100) + 1):
+        t = k * 0.01
+        gyro = np.array([0.0, 0.0, w]) + rng.normal(0.0, 1e-3, 3)
+        accel = np.array([0.0, v * w, 9.81]) + rng.normal(0.0, 0.02, 3)
+        f.update_imu(t, gyro, accel)
+        psi = w * t
+        p = np.array([v / w * np.sin(psi), v / w * (1 - np.cos(psi)), 0.0])
+        if k % 100 == 0 and t <= fixes_until:
+            f.update_position(t, p + rng.normal(0.0, 0.01, 3), np.eye(3) * 1e-4)
+    speed = float(np.linalg.norm(f.x[F.STATE["v"]][:2]))
+    return speed, float(np.hypot(*(f.x[F.STATE["p"]][:2] - p[:2])))
+
+
+def test_a_turn_without_fixes_keeps_its_speed():
+    """A 30 s outage in a steady turn (0.18 m/s at 0.05 rad/s, Katwijk's): the velocity turns with
+    the heading (``velocity_turns_with_heading``, the default), so the speed holds within 10 % and
+    the position within 0.6 m (noise seeds 0-5: 0.165-0.180 m/s, 0.07-0.42 m). With the paper's
+    random-walk velocity only the non-holonomic updates turn it, and they draw the speed down to
+    0.07 m/s (2.1-2.3 m off): the cause of Katwijk's short outage ends."""
+    base = F.FilterParams(gyro_sigma=1e-3, accel_sigma=0.02).to_dict()
+    speed, err = _circle_outage(F.FilterParams(**base))
+    off_speed, off_err = _circle_outage(F.FilterParams(**{**base, "velocity_turns_with_heading": False}))
+    print(f"\n30 s outage in a turn: speed {speed:.4f} m/s, error {err:.3f} m; "
+          f"with the random-walk velocity {off_speed:.4f} m/s, {off_err:.3f} m")  # fmt: skip
+    assert abs(speed - 0.18) < 0.1 * 0.18
+    assert err < 0.6
+    assert off_speed < 0.6 * 0.18 and off_err > 3 * err
+
+
 # --- EuRoC V1_01: the automatic static alignment on a still start ------------------------------
 
 #: EuRoC's IMU has x up; the filter's Euler angles want z up (as in test_fusion_rover.py).

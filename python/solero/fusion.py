@@ -20,8 +20,14 @@ How the IMU enters (``gyro_input``, ``accel_input`` in :class:`FilterParams`):
   and vibration, not accelerations. Where they stand out of their noise (a start, a stop, an edge)
   the acceleration opens to ``manoeuvre_acceleration_sigma`` for ``manoeuvre_s``. With
   ``accel_input=True`` they drive the velocity instead.
+- the velocity turns with the heading (``velocity_turns_with_heading``, the default): ``v' = a +
+  (Oz e_z) x v`` with ``Oz`` the body's rotation about the vertical, as a ground vehicle's
+  velocity turns with it. The paper's random-walk velocity (off) left a long turn without fixes to
+  the non-holonomic updates, which drew the speed down: Katwijk's 30 s outages ended 1.56 m off,
+  mostly short, against 1.02 m with it on. Only the vertical part: pitching over an edge does not
+  carry the velocity as a turn does (the whole rotation made the simulator's sharp-edge runs worse).
 - ``velocity_noise`` is the most a rover's speed may wander; the position fixes say how much it
-  does: the noise is scaled by an exponential mean (over ``velocity_noise_adapt_s``, 15 s) of the
+  does: the noise is scaled by an exponential mean (over ``velocity_noise_adapt_s``, 10 s) of the
   fixes' NIS per degree of freedom, kept in ``[velocity_noise_min_scale, 1]`` (a steady stretch
   narrows it; it never widens past the parameter, so a fix jump stays visible to the monitor).
   Katwijk: without it the fixes' NIS on a steady 17 s stretch was 5-10x below its expectation.

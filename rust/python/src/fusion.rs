@@ -223,6 +223,7 @@ fn fields() -> Vec<Field> {
     out.extend(flag_fields![
         "gyro_input" => model.gyro_input;
         "accel_input" => model.accel_input;
+        "velocity_turns_with_heading" => model.velocity_turns_with_heading;
         "accel_noise_from_window" => model.accel_noise_from_window;
         "zero_velocity" => constraints.zero_velocity;
         "nonholonomic" => constraints.nonholonomic;

@@ -102,6 +102,10 @@ impl RoverFilter {
             .map_err(|what| FusionError::Parameter { what })?;
         let constraints_probability = constraints.manoeuvre_probability;
         check_finite("t0", &[t0])?;
+        // the velocity turns with the heading where the rover is a ground vehicle, as the
+        // non-holonomic constraint says (a MAV's velocity does not follow its heading)
+        let mut params = params;
+        params.velocity_turns_with_heading &= constraints.nonholonomic;
         if x0.len() != idx::N {
             return Err(FusionError::Dimension {
                 what: "x0".into(),

@@ -53,6 +53,22 @@ pub struct ModelParams {
     pub gyro_input: bool,
     /// Accelerometers drive the velocity instead of measuring a Gauss-Markov acceleration state.
     pub accel_input: bool,
+    /// The velocity turns with the heading: `v' = a + (Oz e_z) x v`, `Oz = (R w)_z` the body's
+    /// rotation about the vertical. A ground vehicle's velocity turns with it, so a turn at
+    /// constant speed is not an acceleration the model's Gauss-Markov `a` (small and fast for a
+    /// rover) must supply. Off (the paper's random-walk velocity), a long turn without fixes was
+    /// turned by the non-holonomic updates alone, which drew the speed down: Katwijk's 30 s
+    /// outages ended 1.56 m off, mostly short, against 1.02 m with it on. Only the vertical part:
+    /// the body's pitching and rolling over bumps and edges do not carry the velocity as a turn
+    /// does (the whole rotation made the simulator's sharp-edge runs worse, 22.8 -> 29.3 mm mean at
+    /// the goal). The accelerometers' model stays `R^T (a + g e_z) + b_a`: the turn's centripetal
+    /// part (0.01 m/s² at Katwijk's 0.18 m/s and 0.05 rad/s) stays in their noise; modelled with
+    /// its derivatives it made the speed observable through the turn rate, which a driving rover's
+    /// gyros carry with their vibration (the outages then ended 9 m off). No effect with
+    /// `accel_input`, whose accelerometers drive the velocity, centripetal part included, and
+    /// none in a [`super::RoverFilter`] whose constraints turn the non-holonomic constraint off
+    /// (both say the vehicle is a wheeled one: a MAV's velocity does not follow its heading).
+    pub velocity_turns_with_heading: bool,
     /// Angular rates (rad/s; used when `gyro_input` is off).
     pub rate: GaussMarkov,
     /// Accelerations of the IMU, world frame (m/s²; used when `accel_input` is off).
@@ -112,6 +128,7 @@ impl Default for ModelParams {
         ModelParams {
             gyro_input: true,
             accel_input: false,
+            velocity_turns_with_heading: true,
             rate: GaussMarkov {
                 tau_s: 0.5,
                 sigma: 0.5,

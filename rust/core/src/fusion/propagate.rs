@@ -8,7 +8,8 @@
 //!    `gyro_sigma²` per sample; where the accelerometers are (`accel_input`), the acceleration by
 //!    `a = R(att) (accel - ba) - g e_z` with `accel_sigma²`. The sample describes the interval that
 //!    ends at it (as an IMU's decimation filter reports), so it drives the step that ends at it.
-//! 2. *Integration*: `p += v dt + a dt²/2`, `v += a dt`, `att += E(att) w dt` (the Euler-rate
+//! 2. *Integration*: `p += v dt + a dt²/2`, `v += a dt` (plus `((R w)_z e_z) x v dt` where the
+//!    velocity turns with the heading, `velocity_turns_with_heading`), `att += E(att) w dt` (the Euler-rate
 //!    matrix); an input-driven block is held between samples; the Gauss-Markov blocks
 //!    `x(t + dt) = m + exp(-dt / tau) (x(t) - m)` with `Var = sigma² (1 - exp(-2 dt / tau))`
 //!    (`m` the bias means, zero elsewhere); small white densities on `p, v, att`.
@@ -187,6 +188,27 @@ fn integrate(
         q[P + i] = p.position_noise * dt;
         q[V + i] = p.velocity_noise * dt;
         q[ATT + i] = p.attitude_noise * dt;
+    }
+    if p.velocity_turns_with_heading && !p.accel_input {
+        // The velocity turns about the vertical with the body: v += (Oz e_z) x v dt, Oz = (R w)_z
+        // the world-vertical part of the body's rotation (its pitching and rolling over bumps do
+        // not carry the velocity with them as a turn does).
+        let v = v3(x, V);
+        let (om, jom) = rotate(&att, &w);
+        let r = rotation(&att);
+        let oz = om.z * dt;
+        // (oz e_z) x v = oz (-v_y, v_x, 0)
+        xn[V] -= oz * v.y;
+        xn[V + 1] += oz * v.x;
+        f.set(V, V + 1, -oz);
+        f.set(V + 1, V, oz);
+        for c in 0..3 {
+            // d oz / d w = R[2, :] dt, d oz / d att = jom[2, :] dt
+            f.set(V, W + c, -v.y * r[(2, c)] * dt);
+            f.set(V + 1, W + c, v.x * r[(2, c)] * dt);
+            f.set(V, ATT + c, -v.y * jom[(2, c)] * dt);
+            f.set(V + 1, ATT + c, v.x * jom[(2, c)] * dt);
+        }
     }
     let datt = e * w * dt;
     for i in 0..3 {

@@ -75,7 +75,9 @@ pub struct Constraints {
     /// off). `velocity_noise` is what a rover's speed may wander; on a steady stretch the fixes
     /// show it wanders less, and a filter kept at the bound is pessimistic there (Katwijk,
     /// 157-174 s: the fixes' NIS 5-10x below its expectation). The scale never rises above 1, so a
-    /// fix jump is not absorbed into the process noise: the monitor still sees it.
+    /// fix jump is not absorbed into the process noise: the monitor still sees it. 10 s: on
+    /// Katwijk 5-12 s leave no flagged stretch over 10 s, 15 s one of 17 s (once the velocity
+    /// turned with the heading and the fixes' innovations shrank).
     pub velocity_noise_adapt_s: f64,
     pub velocity_noise_min_scale: f64,
 }
@@ -106,7 +108,7 @@ impl Default for Constraints {
             manoeuvre_velocity_noise: 0.0,
             manoeuvre_window_s: 0.1,
             manoeuvre_probability: 0.999,
-            velocity_noise_adapt_s: 15.0,
+            velocity_noise_adapt_s: 10.0,
             velocity_noise_min_scale: 0.1,
         }
     }
