@@ -322,8 +322,8 @@ class FilterParams:
     :mod:`solero.fusion`; every default and unit: ``FilterParams().to_dict()`` and the Rust core's
     ``fusion::params`` and ``fusion::still``).
 
-    Keywords: ``gyro_input``, ``accel_input``, ``accel_noise_from_window`` (bools: how the IMU
-    enters); ``rate_tau_s``, ``rate_sigma``, ``acceleration_tau_s``, ``acceleration_sigma``,
+    Keywords: ``gyro_input``, ``accel_input``, ``accel_noise_from_window``, ``velocity_turns_with_heading``
+    (bools: how the IMU enters, and whether the velocity turns with the heading); ``rate_tau_s``, ``rate_sigma``, ``acceleration_tau_s``, ``acceleration_sigma``,
     ``gyro_bias_tau_s``, ``gyro_bias_sigma``, ``accel_bias_tau_s``, ``accel_bias_sigma``,
     ``gyro_scale_tau_s``, ``gyro_scale_sigma``, ``odometry_scale_tau_s``, ``odometry_scale_sigma``
     (Gauss-Markov processes, s and the state's unit); ``position_noise``, ``velocity_noise``,
