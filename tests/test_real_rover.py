@@ -97,6 +97,54 @@ def test_a_turn_without_fixes_keeps_its_speed():
     assert off_speed < 0.6 * 0.18 and off_err > 3 * err
 
 
+def _stop_in_outage(params, v=0.18, fixes_until=20.0, stop_at=48.0, end=52.0, seed=0):
+    """A rover driving straight at ``v`` m/s (its IMU shaken by the drive: gyro 5e-3 rad/s and
+    accelerometer 0.1 m/s² per sample, against 1e-3 and 0.02 at rest), 1 Hz fixes until
+    ``fixes_until``, stopping within 1 s at ``stop_at`` and standing until ``end``: the error of the
+    position at ``end`` (m) and whether the still detector saw the stop."""
+    rng = np.random.default_rng(seed)
+    f = F.RoverFilter(0.0, *F.initial_state(velocity=[v, 0.0, 0.0], params=params), params)
+    still = False
+    for k in range(1, round(end * 100) + 1):
+        t = k * 0.01
+        decel = v if stop_at <= t < stop_at + 1.0 else 0.0
+        moving = t < stop_at + 1.0
+        gyro = rng.normal(0.0, 5e-3 if moving else 1e-3, 3)
+        accel = np.array([-decel, 0.0, 9.81]) + rng.normal(0.0, 0.1 if moving else 0.02, 3)
+        still |= bool(f.update_imu(t, gyro, accel)["still"])
+        x = v * min(t, stop_at) + (v * (t - stop_at) - 0.5 * v * (t - stop_at) ** 2 if t > stop_at else 0.0)
+        if t > stop_at + 1.0:
+            x = v * stop_at + 0.5 * v
+        if k % 100 == 0 and t <= fixes_until:
+            f.update_position(t, np.array([x, 0.0, 0.0]) + rng.normal(0.0, 0.01, 3), np.eye(3) * 1e-4)
+    return float(np.hypot(f.x[F.STATE["p"]][0] - x, f.x[F.STATE["p"]][1])), still
+
+
+def test_a_stop_in_an_outage_does_not_move_the_track_back():
+    """A stop 28 s into a 32 s outage: the first zero-velocity update finds the speed gone. With the
+    velocity opened at the stop by the speed squared (``stop_opens_velocity``, the default) that is
+    news of the stop: over noise seeds 0-4 the error after the stop stays within 0.35 m of the error
+    just before it (measured: -0.2 to +0.27 m). Without it the update explained the lost speed as
+    an error grown since the last fix and moved the position back along the track by about the speed
+    times half the outage: the error grew by 0.5-2.5 m in three of the five (Katwijk, a stop in the
+    50-80 s outage: 2.9 m; the 10 s and 30 s outages 0.58 and 0.45 of constant velocity's error
+    without it, 0.49 and 0.37 with it). The speed's random walk matches the drive's (1e-4 m²/s³)."""
+    base = F.FilterParams(gyro_sigma=1e-3, accel_sigma=0.02, velocity_noise=1e-4).to_dict()
+    rows = []
+    for seed in range(5):
+        before, _ = _stop_in_outage(F.FilterParams(**base), end=47.9, seed=seed)
+        after, still = _stop_in_outage(F.FilterParams(**base), seed=seed)
+        off, _ = _stop_in_outage(F.FilterParams(**{**base, "stop_opens_velocity": False}), seed=seed)
+        rows.append((before, after, off, still))
+    r = np.array(rows)
+    print(
+        f"\nstop in an outage, error before / after / after without opening the velocity (m): {np.round(r[:, :3], 2).tolist()}"
+    )
+    assert np.all(r[:, 3])
+    assert np.all(np.abs(r[:, 1] - r[:, 0]) < 0.35)
+    assert np.sum(r[:, 2] - r[:, 0] > 0.5) >= 2
+
+
 # --- EuRoC V1_01: the automatic static alignment on a still start ------------------------------
 
 #: EuRoC's IMU has x up; the filter's Euler angles want z up (as in test_fusion_rover.py).

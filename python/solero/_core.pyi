@@ -333,7 +333,7 @@ class FilterParams:
     O, body frame, m), ``imu_qw``, ``imu_qx``, ``imu_qy``, ``imu_qz`` (``body_from_imu``, a unit
     quaternion), ``antenna_x/y/z`` (the point position fixes measure, m), ``gyro_bias_mean_x/y/z``,
     ``accel_bias_mean_x/y/z`` (what the biases revert to); the motion constraints ``zero_velocity``,
-    ``nonholonomic``, ``nonholonomic_with_odometry`` (bools), ``zero_velocity_sigma``,
+    ``stop_opens_velocity``, ``nonholonomic``, ``nonholonomic_with_odometry`` (bools), ``zero_velocity_sigma``,
     ``zero_rate_sigma``, ``nonholonomic_sigma_y``, ``nonholonomic_sigma_z``, ``constraint_period_s``,
     ``still_window_s``, ``still_gyro_ratio``, ``still_accel_ratio``, ``still_shift_ratio``,
     ``still_odometry_speed``, ``still_odometry_rate``, ``manoeuvre_s``,

@@ -226,6 +226,7 @@ fn fields() -> Vec<Field> {
         "velocity_turns_with_heading" => model.velocity_turns_with_heading;
         "accel_noise_from_window" => model.accel_noise_from_window;
         "zero_velocity" => constraints.zero_velocity;
+        "stop_opens_velocity" => constraints.stop_opens_velocity;
         "nonholonomic" => constraints.nonholonomic;
         "nonholonomic_with_odometry" => constraints.nonholonomic_with_odometry;
     ]);

@@ -28,6 +28,13 @@ use nalgebra::Vector3;
 pub struct Constraints {
     /// Zero-velocity and zero-rate updates while the detector says still.
     pub zero_velocity: bool,
+    /// Where the detector first says still after a drive (a stop), the velocity's variance is
+    /// opened by the speed squared before the first zero-velocity update: a rover stops within a
+    /// second, so the speed it loses is news of the stop, not of a speed error that grew since the
+    /// last fix. Without it, after a long outage the update took the speed to zero through the
+    /// position-velocity correlation and moved the position back along the track by about the
+    /// speed times half the outage (Katwijk, a stop 28 s into a 30 s outage: 2.9 m).
+    pub stop_opens_velocity: bool,
     /// Non-holonomic constraint while driving: O does not move sideways or vertically in the body
     /// frame; applied only where no odometry measures the body velocity (none in the last second).
     pub nonholonomic: bool,
@@ -86,6 +93,7 @@ impl Default for Constraints {
     fn default() -> Self {
         Constraints {
             zero_velocity: true,
+            stop_opens_velocity: true,
             nonholonomic: true,
             nonholonomic_with_odometry: false,
             zero_velocity_sigma: 0.01,
