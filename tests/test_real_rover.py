@@ -322,6 +322,10 @@ def test_katwijk_imu_bridges_fix_outages_better_than_extrapolation(katwijk, leng
     assert len(rows) >= 4 * (every / 5.0)
     assert fused.mean() < cv.mean()
     assert inside.mean() >= 0.9
+    if length == 30.0:
+        # the Goal, met since the velocity turns with the heading and a stop opens it
+        # (0.37; it was 0.69): at most half the extrapolation's error
+        assert fused.mean() <= 0.5 * cv.mean()
 
 
 def test_katwijk_default_run_never_diverges_silently(katwijk):
