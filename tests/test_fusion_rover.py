@@ -124,6 +124,45 @@ def test_the_eif_matches_the_filterpy_ekf_at_every_step(step_log, gyro_input, ac
     assert worst_x < 1e-6 and worst_p < 1e-6
 
 
+@pytest.mark.parametrize("gyro_input", [True, False], ids=["default", "paper"])
+def test_the_velocitys_turn_matches_the_reference(gyro_input):
+    """``velocity_turns_with_heading`` against the filterpy reference, which has it too: a rover
+    turning at 0.3 rad/s for 20 s with odometry every 0.05 s from the start (so that the
+    non-holonomic constraint, on as the turn needs, never applies; the reference has none) and
+    accelerometers well inside their sigma (so that the core's manoeuvre test, which the reference
+    lacks, never opens the acceleration): state and covariance at every step to 1e-6 (the comparison
+    above runs with the constraint off, which turns the term off)."""
+    rng = np.random.default_rng(3)
+    params = F.FilterParams(
+        gyro_input=gyro_input,
+        zero_velocity=False,
+        accel_noise_from_window=False,
+        accel_sigma=0.1,
+        gyro_bias_mean_z=-2e-3,
+    )
+    assert params.to_dict()["velocity_turns_with_heading"] and params.to_dict()["nonholonomic"]
+    x0, P0 = F.initial_state([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], velocity=[0.2, 0.0, 0.0], params=params)
+    eif, ekf = F.RoverFilter(0.0, x0, P0, params), ReferenceEKF(0.0, x0, P0, params)
+    worst_x = worst_p = 0.0
+    for k in range(1, 2001):
+        t = k * 0.01
+        gyro = np.array([0.01, -0.02, 0.3]) + rng.normal(0, 0.01, 3)
+        accel = np.array([0.0, 0.06, 9.81]) + rng.normal(0, 0.02, 3)
+        for f in (eif, ekf):
+            if k % 5 == 1:
+                f.update_odometry(t - 0.005, np.array([0.2, 0.0, 0.0]), 0.3)
+            f.update_imu(t, gyro, accel)
+        x, P = ekf.x, ekf.P
+        sd = np.sqrt(np.diag(P))
+        worst_x = max(worst_x, float(np.max(np.abs(eif.x - x) / np.maximum(np.abs(x), sd))))
+        worst_p = max(worst_p, float(np.max(np.abs(eif.P - P) / np.outer(sd, sd))))
+    print(f"\nthe velocity's turn, EIF vs reference over 20 s: state {worst_x:.1e}, covariance {worst_p:.1e}")
+    assert worst_x < 1e-6 and worst_p < 1e-6
+    # and the turn is in there: the velocity turned with the heading (6 rad), its speed kept
+    v = eif.x[F.STATE["v"]]
+    assert abs(np.linalg.norm(v[:2]) - 0.2) < 0.05
+
+
 def test_the_batch_run_equals_the_online_filter(step_log):
     """solero.fusion.run (one call into Rust) gives what the online object gives, event by event
     (the still detector and its constraints included)."""

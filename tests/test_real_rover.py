@@ -145,6 +145,39 @@ def test_a_stop_in_an_outage_does_not_move_the_track_back():
     assert np.sum(r[:, 2] - r[:, 0] > 0.5) >= 2
 
 
+def test_a_smooth_drive_taken_for_rest_is_not_stopped_where_the_fixes_know_the_speed():
+    """The IMU alone cannot tell a smooth drive from rest: 5 s without vibration at 0.18 m/s, with
+    1 Hz fixes. The detector says still, but the zero-velocity updates fail their gate against the
+    speed the fixes know, and the speed holds. The stop's opening of the velocity
+    (``stop_opens_velocity``) is tried first on a copy: opened, the update would pass any gate (an
+    independent review measured the speed falling to 0.005-0.03 m/s and the position 0.31 m behind)."""
+    v = 0.18
+    params = F.FilterParams(gyro_sigma=1e-3, accel_sigma=0.02, velocity_noise=1e-4)
+    f = F.RoverFilter(0.0, *F.initial_state(velocity=[v, 0.0, 0.0], params=params), params)
+    rng = np.random.default_rng(0)
+    accepted = rejected = 0
+    speeds, errors = [], []
+    for k in range(1, 4001):
+        t = k * 0.01
+        shaken = not 25.0 <= t < 30.0
+        gyro = rng.normal(0.0, 5e-3 if shaken else 1e-3, 3)
+        accel = np.array([0.0, 0.0, 9.81]) + rng.normal(0.0, 0.1 if shaken else 0.02, 3)
+        zv = f.update_imu(t, gyro, accel)["constraints"].get("zero_velocity")
+        if zv is not None:
+            accepted += bool(zv["accepted"])
+            rejected += not zv["accepted"]
+        if k % 100 == 0:
+            f.update_position(t, np.array([v * t, 0.0, 0.0]) + rng.normal(0.0, 0.01, 3), np.eye(3) * 1e-4)
+        if 25.5 <= t < 32.0:
+            speeds.append(float(f.x[F.STATE["v"]][0]))
+            errors.append(abs(float(f.x[F.STATE["p"]][0]) - v * t))
+    print(f"\nsmooth drive: zero-velocity updates {accepted} accepted, {rejected} rejected; speed "
+          f"{min(speeds):.3f}-{max(speeds):.3f} m/s, error up to {max(errors):.3f} m")  # fmt: skip
+    assert rejected > 0 and accepted == 0
+    assert 0.15 < min(speeds) and max(speeds) < 0.21
+    assert max(errors) < 0.05
+
+
 # --- EuRoC V1_01: the automatic static alignment on a still start ------------------------------
 
 #: EuRoC's IMU has x up; the filter's Euler angles want z up (as in test_fusion_rover.py).

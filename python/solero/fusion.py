@@ -55,10 +55,10 @@ Sensors (each an additive information contribution):
   gyros' and accelerometers' scatter against ``gyro_sigma`` and ``accel_sigma``, vetoed by
   odometry that moves) says still, zero-velocity (``zero_velocity_sigma``, gated at ``gate_zero_velocity``)
   and zero-rate (``zero_rate_sigma``) updates; while it drives without odometry, the non-holonomic
-  constraint (no sideways or vertical motion of O, ``nonholonomic_sigma_y/z``). Where the detector
-  first says still after a drive (``stop_opens_velocity``), the velocity's variance is opened by the
-  speed squared before the first zero-velocity update: a stop is news of the stop, not of a speed
-  error grown since the last fix (Katwijk: without it a stop late in a 30 s outage moved the position
+  constraint (no sideways or vertical motion of O, ``nonholonomic_sigma_y/z``). Where the detector's
+  decision turns to still (``stop_opens_velocity``, with ``zero_velocity``), the velocity's variance
+  is opened by the speed squared before the first zero-velocity update, if that update passes its
+  gate unopened: a stop is news of the stop, not of a speed error grown since the last fix (Katwijk: without it a stop late in a 30 s outage moved the position
   back along the track by 2.9 m; the 10 s and 30 s outages end at 0.49 and 0.37 of constant
   velocity's error with it, 0.58 and 0.45 without). Their decisions
   are :attr:`FusionResult.still` and the diagnostics' ``zero_velocity``, ``zero_rate`` and

@@ -184,14 +184,17 @@ class ReferenceEKF:
             Q[V_ + i, V_ + i] = p["velocity_noise"] * dt
             Q[ATT + i, ATT + i] = p["attitude_noise"] * dt
         if p["velocity_turns_with_heading"] and p["nonholonomic"] and not p["accel_input"]:
-            # the velocity turns about the vertical with the body's rotation about it (a ground vehicle)
-            v = x[V_ : V_ + 3]
+            # the velocity's horizontal part turns about the vertical by the body's rotation about
+            # it, (R w)_z dt (a ground vehicle)
+            vxy = x[V_ : V_ + 2]
             om, jom = rotate(att, w)
-            turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])  # e_z x .
-            xn[V_ : V_ + 3] += om[2] * dt * (turn @ v)
-            F[V_ : V_ + 3, V_ : V_ + 3] += om[2] * dt * turn
-            F[V_ : V_ + 3, W : W + 3] = np.outer(turn @ v, rotation(att)[2]) * dt
-            F[V_ : V_ + 3, ATT : ATT + 3] = np.outer(turn @ v, jom[2]) * dt
+            th = om[2] * dt
+            rz = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+            drz = np.array([[-np.sin(th), -np.cos(th)], [np.cos(th), -np.sin(th)]])
+            xn[V_ : V_ + 2] += rz @ vxy - vxy
+            F[V_ : V_ + 2, V_ : V_ + 2] = rz
+            F[V_ : V_ + 2, W : W + 3] = np.outer(drz @ vxy, rotation(att)[2]) * dt
+            F[V_ : V_ + 2, ATT : ATT + 3] = np.outer(drz @ vxy, jom[2]) * dt
         xn[ATT : ATT + 3] = att + e @ w * dt
         xn[ATT + 2] = _wrap(xn[ATT + 2])
         F[ATT : ATT + 3, ATT : ATT + 3] = np.eye(3) + euler_rates_jacobian(att, w) * dt

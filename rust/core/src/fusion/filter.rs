@@ -348,12 +348,30 @@ impl RoverFilter {
         let due = |last: f64| t - last >= c.constraint_period_s - SAME_INSTANT_S;
         let stopping = still && !self.was_still;
         self.was_still = still;
-        if stopping && c.zero_velocity && c.stop_opens_velocity {
-            // a stop: the speed lost is the stop's, not an error grown since the last fix
-            let x = self.filter.x();
-            let speed2 = (0..3).map(|i| x[idx::V + i].powi(2)).sum::<f64>();
-            self.filter
-                .inflate(&[idx::V, idx::V + 1, idx::V + 2], speed2)?;
+        let zero_velocity = sensors::BodyVelocity {
+            axes: vec![0, 1, 2],
+            sigmas: vec![c.zero_velocity_sigma; 3],
+            lever_arm: params.lever_arm,
+        };
+        if stopping && c.zero_velocity && c.stop_opens_velocity && due(self.last_zero_velocity) {
+            // A stop: the speed lost is the stop's, not an error grown since the last fix. Only
+            // where the zero-velocity update passes its gate without the opening (a trial on a
+            // copy): opened first, it would pass any gate, and a smooth drive the IMU takes for
+            // rest would be stopped.
+            let passes = match self.gates.zero_velocity {
+                None => true,
+                Some(g) => {
+                    let mut trial = self.filter.clone();
+                    let z = DVector::from_row_slice(&[0.0; 3]);
+                    trial.update(&zero_velocity, &z, Some(g))?.accepted
+                }
+            };
+            if passes {
+                let x = self.filter.x();
+                let speed2 = (0..3).map(|i| x[idx::V + i].powi(2)).sum::<f64>();
+                self.filter
+                    .inflate(&[idx::V, idx::V + 1, idx::V + 2], speed2)?;
+            }
         }
         if still && c.zero_velocity {
             let m = sensors::ZeroRate {
@@ -361,11 +379,7 @@ impl RoverFilter {
             };
             applied.push((Sensor::ZeroRate, self.apply(t, &m, &[0.0; 3], None)?));
             if due(self.last_zero_velocity) {
-                let m = sensors::BodyVelocity {
-                    axes: vec![0, 1, 2],
-                    sigmas: vec![c.zero_velocity_sigma; 3],
-                    lever_arm: params.lever_arm,
-                };
+                let m = zero_velocity;
                 let gate = self.gates.zero_velocity;
                 applied.push((Sensor::ZeroVelocity, self.apply(t, &m, &[0.0; 3], gate)?));
                 self.last_zero_velocity = t;

@@ -8,8 +8,8 @@
 //!    `gyro_sigma²` per sample; where the accelerometers are (`accel_input`), the acceleration by
 //!    `a = R(att) (accel - ba) - g e_z` with `accel_sigma²`. The sample describes the interval that
 //!    ends at it (as an IMU's decimation filter reports), so it drives the step that ends at it.
-//! 2. *Integration*: `p += v dt + a dt²/2`, `v += a dt` (plus `((R w)_z e_z) x v dt` where the
-//!    velocity turns with the heading, `velocity_turns_with_heading`), `att += E(att) w dt` (the Euler-rate
+//! 2. *Integration*: `p += v dt + a dt²/2`, `v += a dt` (and `v_xy` turned by `(R w)_z dt` about the
+//!    vertical where the velocity turns with the heading, `velocity_turns_with_heading`), `att += E(att) w dt` (the Euler-rate
 //!    matrix); an input-driven block is held between samples; the Gauss-Markov blocks
 //!    `x(t + dt) = m + exp(-dt / tau) (x(t) - m)` with `Var = sigma² (1 - exp(-2 dt / tau))`
 //!    (`m` the bias means, zero elsewhere); small white densities on `p, v, att`.
@@ -190,24 +190,27 @@ fn integrate(
         q[ATT + i] = p.attitude_noise * dt;
     }
     if p.velocity_turns_with_heading && !p.accel_input {
-        // The velocity turns about the vertical with the body: v += (Oz e_z) x v dt, Oz = (R w)_z
+        // The velocity turns about the vertical with the body, by th = Oz dt with Oz = (R w)_z
         // the world-vertical part of the body's rotation (its pitching and rolling over bumps do
-        // not carry the velocity with them as a turn does).
+        // not carry the velocity with them as a turn does): v_xy <- Rz(th) v_xy, exactly (a
+        // first-order step would grow the speed on a long one).
         let v = v3(x, V);
         let (om, jom) = rotate(&att, &w);
         let r = rotation(&att);
-        let oz = om.z * dt;
-        // (oz e_z) x v = oz (-v_y, v_x, 0)
-        xn[V] -= oz * v.y;
-        xn[V + 1] += oz * v.x;
-        f.set(V, V + 1, -oz);
-        f.set(V + 1, V, oz);
+        let (s, co) = (om.z * dt).sin_cos();
+        xn[V] += (co - 1.0) * v.x - s * v.y;
+        xn[V + 1] += s * v.x + (co - 1.0) * v.y;
+        f.set(V, V, co);
+        f.set(V, V + 1, -s);
+        f.set(V + 1, V, s);
+        f.set(V + 1, V + 1, co);
+        // d v_xy / d th, and d th / d w = R[2, :] dt, d th / d att = jom[2, :] dt
+        let (dx, dy) = (-s * v.x - co * v.y, co * v.x - s * v.y);
         for c in 0..3 {
-            // d oz / d w = R[2, :] dt, d oz / d att = jom[2, :] dt
-            f.set(V, W + c, -v.y * r[(2, c)] * dt);
-            f.set(V + 1, W + c, v.x * r[(2, c)] * dt);
-            f.set(V, ATT + c, -v.y * jom[(2, c)] * dt);
-            f.set(V + 1, ATT + c, v.x * jom[(2, c)] * dt);
+            f.set(V, W + c, dx * r[(2, c)] * dt);
+            f.set(V + 1, W + c, dy * r[(2, c)] * dt);
+            f.set(V, ATT + c, dx * jom[(2, c)] * dt);
+            f.set(V + 1, ATT + c, dy * jom[(2, c)] * dt);
         }
     }
     let datt = e * w * dt;

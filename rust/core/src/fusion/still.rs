@@ -28,12 +28,15 @@ use nalgebra::Vector3;
 pub struct Constraints {
     /// Zero-velocity and zero-rate updates while the detector says still.
     pub zero_velocity: bool,
-    /// Where the detector first says still after a drive (a stop), the velocity's variance is
-    /// opened by the speed squared before the first zero-velocity update: a rover stops within a
-    /// second, so the speed it loses is news of the stop, not of a speed error that grew since the
-    /// last fix. Without it, after a long outage the update took the speed to zero through the
-    /// position-velocity correlation and moved the position back along the track by about the
-    /// speed times half the outage (Katwijk, a stop 28 s into a 30 s outage: 2.9 m).
+    /// Where the detector's decision turns to still (a stop; with `zero_velocity` only), the
+    /// velocity's variance is opened by the speed squared before the first zero-velocity update: a
+    /// rover stops within a second, so the speed it loses is news of the stop, not of a speed
+    /// error that grew since the last fix. Without it, after a long outage the update took the
+    /// speed to zero through the position-velocity correlation and moved the position back along
+    /// the track by about the speed times half the outage (Katwijk, a stop 28 s into a 30 s
+    /// outage: 2.9 m). Only where that update passes its gate unopened (tried on a copy): opened,
+    /// it passes any gate, and a smooth drive that the IMU alone takes for rest would be stopped
+    /// where the fixes know the speed.
     pub stop_opens_velocity: bool,
     /// Non-holonomic constraint while driving: O does not move sideways or vertically in the body
     /// frame; applied only where no odometry measures the body velocity (none in the last second).
