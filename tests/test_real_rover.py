@@ -112,9 +112,8 @@ def _stop_in_outage(params, v=0.18, fixes_until=20.0, stop_at=48.0, end=52.0, se
         gyro = rng.normal(0.0, 5e-3 if moving else 1e-3, 3)
         accel = np.array([-decel, 0.0, 9.81]) + rng.normal(0.0, 0.1 if moving else 0.02, 3)
         still |= bool(f.update_imu(t, gyro, accel)["still"])
-        x = v * min(t, stop_at) + (v * (t - stop_at) - 0.5 * v * (t - stop_at) ** 2 if t > stop_at else 0.0)
-        if t > stop_at + 1.0:
-            x = v * stop_at + 0.5 * v
+        braking = min(max(t - stop_at, 0.0), 1.0)  # s into the 1 s stop
+        x = v * min(t, stop_at) + v * braking - 0.5 * v * braking**2
         if k % 100 == 0 and t <= fixes_until:
             f.update_position(t, np.array([x, 0.0, 0.0]) + rng.normal(0.0, 0.01, 3), np.eye(3) * 1e-4)
     return float(np.hypot(f.x[F.STATE["p"]][0] - x, f.x[F.STATE["p"]][1])), still

@@ -348,7 +348,8 @@ impl RoverFilter {
         let due = |last: f64| t - last >= c.constraint_period_s - SAME_INSTANT_S;
         let stopping = still && !self.was_still;
         self.was_still = still;
-        let zero_velocity = sensors::BodyVelocity {
+        // built only where used: its vectors would cost two allocations every sample
+        let zero_velocity = || sensors::BodyVelocity {
             axes: vec![0, 1, 2],
             sigmas: vec![c.zero_velocity_sigma; 3],
             lever_arm: params.lever_arm,
@@ -363,7 +364,7 @@ impl RoverFilter {
                 Some(g) => {
                     let mut trial = self.filter.clone();
                     let z = DVector::from_row_slice(&[0.0; 3]);
-                    trial.update(&zero_velocity, &z, Some(g))?.accepted
+                    trial.update(&zero_velocity(), &z, Some(g))?.accepted
                 }
             };
             if passes {
@@ -379,7 +380,7 @@ impl RoverFilter {
             };
             applied.push((Sensor::ZeroRate, self.apply(t, &m, &[0.0; 3], None)?));
             if due(self.last_zero_velocity) {
-                let m = zero_velocity;
+                let m = zero_velocity();
                 let gate = self.gates.zero_velocity;
                 applied.push((Sensor::ZeroVelocity, self.apply(t, &m, &[0.0; 3], gate)?));
                 self.last_zero_velocity = t;
