@@ -4,12 +4,22 @@ fail it, driven again over the same terrain with other sensor-noise seeds (``Rov
 seed=s)``): where the fused error is worse at every seed the terrain decides it, where the two means
 agree it is noise.
 
+Beside them, 3D-Odometry's own motion re-integrated with the simulator's true attitude (each
+step's body-frame displacement turned by the true rotation instead of odometry's): the most an
+IMU's attitude can give odometry. Where that ends farther from the goal than odometry alone, no
+filter that takes the distance from odometry and the attitude from the IMU can meet the per-run
+Must: odometry's attitude errors cancel its slip there.
+
     python3 benches/fusion_seed_spread.py              # seeds 0-7, about 35 s
     python3 benches/fusion_seed_spread.py --seeds 4
+    python3 benches/fusion_seed_spread.py --test-runs  # the 21 runs of tests/test_fusion_sim.py, about 40 s
 
-Measured 2026-12-17 (seeds 0-7): random ground 2, odometry 16.3 +- 1.7 mm against fused 37.1 +-
-10.6 mm, worse at 8 of 8; random ground 3, 19.5 +- 2.4 against 38.7 +- 16.3 mm, 8 of 8; the 2 cm
-block, 5.7 +- 1.5 against 5.8 +- 2.4 mm, 3 of 8.
+Measured 2026-12-17 (seeds 0-7; odometry / odometry with the true attitude / fused, mm): random
+ground 2, 16.3 +- 1.7 / 20.3 +- 0.6 / 37.1 +- 10.6, the true attitude worse at 7 of 8 seeds and
+the fused at 8 of 8; random ground 3, 19.5 +- 2.4 / 19.3 +- 1.7 / 38.7 +- 16.3, 2 and 8 of 8; the
+2 cm block, 5.7 +- 1.5 / 5.3 +- 0.4 / 5.8 +- 2.4, 3 and 3 of 8. Over the 21 test runs
+(``--test-runs``) the true attitude ends worse than odometry alone in 3 (the 2 cm block at seeds
+1 and 2, random ground 2), the fused in 3 (the 2 cm block at seed 0, random ground 2 and 3).
 """
 
 from __future__ import annotations
@@ -19,7 +29,7 @@ import argparse
 import numpy as np
 
 from solero import evaluate, fusion, odometry
-from solero.experiments.odometry import RANDOM_GROUND_WAYPOINTS, RUN_OUT_M
+from solero.experiments.odometry import FULL_3D_WAYPOINTS, RANDOM_GROUND_WAYPOINTS, RUN_OUT_M, SHARP_EDGE_RUNS
 from solero.sim import Rover, Terrain
 
 #: The runs of tests/test_fusion_sim.py that were worse fused: terrain, waypoints, drive options.
@@ -30,15 +40,72 @@ CASES = {
 }
 
 
+def test_runs() -> dict:
+    """The 21 runs of tests/test_fusion_sim.py (its ``runs`` fixture): name -> (terrain, sensor
+    seed, waypoints, drive options)."""
+    runs = {}
+    for h in (0.02, 0.035, 0.05, 0.116, 0.13):
+        for seed in range(SHARP_EDGE_RUNS):
+            runs[f"block {100 * h:.1f} cm, seed {seed}"] = (
+                Terrain.steps([h], [0.6], lengths=0.5), seed, [(1.8, 0.0)], {"timeout": 80}
+            )  # fmt: skip
+    hills = Terrain.hills(seed=4, amplitude=0.05, wavelength=0.8, size=6.0)
+    runs["full 3D"] = (hills, 0, FULL_3D_WAYPOINTS, {"timeout": 90})
+    for k in range(5):
+        runs[f"random {k}"] = (Terrain.random(k), k, RANDOM_GROUND_WAYPOINTS, {})
+    return runs
+
+
 def goal_error_mm(traj, truth) -> float:
     return float(np.linalg.norm(evaluate.position_errors(traj, truth)[1][-1])) * 1e3
+
+
+def true_attitude_goal_error_mm(odo, truth) -> float:
+    """3D-Odometry's steps turned by the true attitude instead of its own: each step's body-frame
+    displacement ``R_odo^T dp`` re-integrated as ``R_true dp_body``; its error at the goal, mm."""
+    inside = (odo.t >= truth.t[0]) & (odo.t <= truth.t[-1])
+    t, p = odo.t[inside], odo.positions[inside]
+    r_odo = odo.rotation_matrices()[inside]
+    r_true = truth.interpolate(t).rotation_matrices()
+    step_body = np.einsum("nji,nj->ni", r_odo[:-1], np.diff(p, axis=0))
+    end = p[0] + np.einsum("nij,nj->i", r_true[:-1], step_body)
+    return float(np.linalg.norm(end - truth.interpolate(t[-1:]).positions[0])) * 1e3
+
+
+def errors_mm(log) -> tuple[float, float, float]:
+    """(odometry, odometry with the true attitude, odometry + IMU) at the goal, mm."""
+    odo = odometry.run(log, "3d")
+    fused = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odo)
+    return (
+        goal_error_mm(odo, log.truth),
+        true_attitude_goal_error_mm(odo, log.truth),
+        goal_error_mm(fused.trajectory, log.truth),
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=8, help="sensor-noise seeds 0..N-1 (default 8)")
+    ap.add_argument("--test-runs", action="store_true", help="the 21 runs of tests/test_fusion_sim.py, one seed each")
     args = ap.parse_args()
-    print(f"{'terrain':16s} {'odometry, mm':>16s} {'fused, mm':>16s}  fused worse")
+    if args.test_runs:
+        print(f"{'run':24s} {'odometry':>9s} {'true att.':>9s} {'fused':>9s}  (mm at the goal)")
+        worse = np.zeros(2, int)
+        for name, (terrain, seed, waypoints, kw) in test_runs().items():
+            log = Rover(terrain, seed=seed).drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
+            if not log.meta["completed"]:
+                print(f"  {name}: {log.meta['reason']} (left out)")
+                continue
+            e = errors_mm(log)
+            is_worse = np.array(e[1:]) > e[0]
+            worse += is_worse
+            flags = "".join(f"  {k} worse" for k, w in zip(("true attitude", "fused"), is_worse, strict=True) if w)
+            print(f"{name:24s} {e[0]:9.1f} {e[1]:9.1f} {e[2]:9.1f}{flags}")
+        print(f"worse than odometry alone: with the true attitude {worse[0]}, fused {worse[1]}")
+        return
+    print(
+        f"{'terrain':16s} {'odometry, mm':>16s} {'true attitude, mm':>18s} {'fused, mm':>16s}  worse: true att. / fused"
+    )
     for name, (terrain, waypoints, kw) in CASES.items():
         rows = []
         for seed in range(args.seeds):
@@ -46,13 +113,12 @@ def main() -> None:
             if not log.meta["completed"]:
                 print(f"  {name}, seed {seed}: {log.meta['reason']} (left out)")
                 continue
-            odo = odometry.run(log, "3d")
-            fused = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odo)
-            rows.append((goal_error_mm(odo, log.truth), goal_error_mm(fused.trajectory, log.truth)))
+            rows.append(errors_mm(log))
         r = np.array(rows)
         print(
-            f"{name:16s} {r[:, 0].mean():8.1f} +- {r[:, 0].std():4.1f} {r[:, 1].mean():8.1f} +- {r[:, 1].std():4.1f}"
-            f"  {int(np.sum(r[:, 1] > r[:, 0]))} of {len(r)}"
+            f"{name:16s} {r[:, 0].mean():8.1f} +- {r[:, 0].std():4.1f} {r[:, 1].mean():10.1f} +- {r[:, 1].std():4.1f}"
+            f" {r[:, 2].mean():8.1f} +- {r[:, 2].std():4.1f}"
+            f"  {int(np.sum(r[:, 1] > r[:, 0]))} / {int(np.sum(r[:, 2] > r[:, 0]))} of {len(r)}"
         )
 
 

@@ -65,7 +65,9 @@ def test_the_imu_improves_odometry_on_average_and_in_most_runs(runs):
     "happen to cancel it at the goal: with near-perfect sensors random 3 ends 22.5 mm ahead fused against 2.7 mm for "
     "odometry, the fused heading 3x better (0.56 against 1.7 deg RMS); an IMU cannot see a 0.5 mm/s speed error. "
     "On the straight blocks the gyro's z bias, unknown without a still phase, costs the fused heading 0.15-0.3 deg "
-    "where odometry's is 0.01-0.07 deg",
+    "where odometry's is 0.01-0.07 deg. Even the true attitude (odometry's steps turned by it: "
+    "benches/fusion_seed_spread.py --test-runs) ends worse than odometry alone on random ground 2 (20.3 against "
+    "16.7 mm; at 7 of 8 sensor seeds) and on the 2 cm block at seeds 1 and 2",
 )
 def test_the_imu_is_at_least_as_good_in_every_run(runs):
     assert all(ef <= eo for eo, ef in runs.values())
