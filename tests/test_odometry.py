@@ -195,8 +195,10 @@ def test_full_3d_goal_error_is_within_twice_the_papers_in_x_y_and_z(full_3d):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue #16: with the fork's stops of the climbing fix the run's heading error is 4.7° = 10.8 % of "
-    "its 44° turn (twice the paper's 4 % is 8 %); the front wheel hangs on the fork's lower stop 9 % of the run",
+    reason="issue #16: with the geometric track (the paper's kinematics) the run's heading error is 4.7° = 10.8 % "
+    "of its 44° turn (twice the paper's 4 % is 8 %): SOLERO's four fixed bogie wheels scrub sideways in every turn, "
+    "and their left/right difference over-reports it by 5-9 % on flat ground (7-16 % on random ground); with the "
+    "effective track calibrated on flat ground it is 2.5° = 5.7 % (the next test)",
 )
 def test_full_3d_heading_error_is_within_twice_the_papers(full_3d):
     from solero.experiments.odometry import PAPER_FULL_3D
@@ -204,6 +206,81 @@ def test_full_3d_heading_error_is_within_twice_the_papers(full_3d):
     r = full_3d.metrics["methods"]["3d"]
     assert r["yaw_pct"] <= 2 * PAPER_FULL_3D["yaw"], r["yaw_pct"]
     assert full_3d.claims[0].holds
+
+
+def test_full_3d_with_the_calibrated_track_is_within_twice_the_papers_on_every_axis(full_3d):
+    """3D-Odometry with the effective track fitted to a drive on flat ground against the rover's own
+    gyro (``odometry.calibrate_track_scale``; not the hills): the heading error falls from 10.8 % to
+    5.7 % of the turn (measured), within twice the paper's 4 %, and the other axes stay within twice
+    the paper's; on the five other hills the median heading error falls too (3.5° to 1.2°)."""
+    from solero.experiments.odometry import PAPER_FULL_3D
+
+    m = full_3d.metrics
+    r, rc = m["methods"]["3d"], m["methods"]["3d_calibrated"]
+    assert 1.01 < m["track_calibration"]["track_scale"] < 1.2, m["track_calibration"]
+    assert rc["yaw"] < 0.7 * r["yaw"], (r["yaw"], rc["yaw"])
+    for axis in ("x", "y", "z"):
+        assert rc[axis] <= 2 * PAPER_FULL_3D[axis], (axis, rc[axis])
+    assert rc["yaw_pct"] <= 2 * PAPER_FULL_3D["yaw"], rc["yaw_pct"]
+    plain = [o["yaw"] for o in m["other_terrains"]["runs"]]
+    calibrated = [o["yaw"] for o in m["other_terrains"]["calibrated_runs"]]
+    assert np.median(calibrated) < np.median(plain), (plain, calibrated)
+
+
+@pytest.fixture(scope="module")
+def calibration_drive():
+    from solero.experiments.odometry import track_calibration_log
+
+    return track_calibration_log(3)
+
+
+def test_the_track_calibration_against_the_gyro_agrees_with_the_truth(calibration_drive):
+    """Fitted against the IMU's z gyro (its bias fitted with it) and against the truth, the effective
+    track agrees up to the gyro's own scale error, which a gyro-based calibration inherits (the gyro
+    reads ``(1 + s) w``: measured 1.0424 against 1.0512 at seed 3), the bias is the gyro's, and the
+    track is wider than the geometry's: the bogie wheels scrub in turns."""
+    log = calibration_drive
+    by_gyro = solero.odometry.calibrate_track_scale(log, reference="imu")
+    by_truth = solero.odometry.calibrate_track_scale(log, reference="truth")
+    print(f"\n{by_gyro}\n{by_truth}\ntrue z-gyro bias {log.meta['imu_errors']['gyro_bias'][2]:.2e}")
+    assert by_truth.track_scale > 1.02
+    gyro_scale = log.meta["imu_errors"]["gyro_scale"][2]
+    assert abs(by_gyro.track_scale * (1 + gyro_scale) / by_truth.track_scale - 1) < 3e-3
+    assert abs(by_gyro.gyro_bias - log.meta["imu_errors"]["gyro_bias"][2]) < 5e-4
+    assert by_gyro.turned_rad > np.radians(200)
+
+
+def test_the_calibrated_track_cuts_the_heading_error_on_a_path_it_was_not_fitted_on(calibration_drive):
+    """Calibrated on the two circles against the gyro, 3D-Odometry and the standard method turn truer
+    on another path and another noise seed (a sharper S-bend on flat ground): the heading error at
+    the goal falls by at least a third (measured 7.98° -> 4.32° and 7.94° -> 4.28°; the scrub grows
+    with the curvature, 5 % at 1 m radius and 8-9 % at 0.67 m, so one ratio leaves some)."""
+    scale = solero.odometry.calibrate_track_scale(calibration_drive).track_scale
+    log = Rover(Terrain.flat(), seed=11).drive([(1.0, 0.0), (2.0, 0.6), (3.0, 0.0)], speed=0.1)
+    assert log.meta["completed"], log.meta["reason"]
+    for method in ("3d", "standard"):
+        plain = ev.goal_error(solero.odometry.run(log, method), log.truth)["yaw"]
+        fitted = ev.goal_error(solero.odometry.run(log, method, track_scale=scale), log.truth)["yaw"]
+        print(f"{method}: heading error at the goal {plain:.2f}° -> {fitted:.2f}° (track_scale {scale:.4f})")
+        assert fitted < 0.67 * plain, (method, plain, fitted)
+
+
+def test_a_track_calibration_refuses_drives_that_cannot_fit_it(calibration_drive, flat_log):
+    with pytest.raises(InputError, match=r"turns .* in all"):
+        solero.odometry.calibrate_track_scale(flat_log)
+    one_turn = Rover(Terrain.flat(), seed=0).run(20.0, (0.1, 1.0))
+    with pytest.raises(InputError, match="cannot be told from the gyro's bias"):
+        solero.odometry.calibrate_track_scale(one_turn, reference="imu")
+    assert solero.odometry.calibrate_track_scale(one_turn, reference="truth").track_scale > 1.0
+    with pytest.raises(InputError, match="reference"):
+        solero.odometry.calibrate_track_scale(calibration_drive, reference="gps")
+    with pytest.raises(InputError, match="window_s"):
+        solero.odometry.calibrate_track_scale(calibration_drive, window_s=0.0)
+    with pytest.raises(InputError, match="track_scale"):
+        solero.odometry.calibrate_track_scale(calibration_drive, track_scale=1.1)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(InputError, match="track_scale"):
+            solero.odometry.run(flat_log, "3d", track_scale=bad)
 
 
 def test_3d_odometry_on_random_ground_beats_the_standard_z_profile_within_twice_the_papers_goal_error():

@@ -212,6 +212,7 @@ def odometry_run(
     link_rotation_noise_rad: float = 1.7e-3,
     heading_from_steering: bool = False,
     bogie_slip_ratio: float = 1.3,
+    track_scale: float = 1.0,
 ) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.bool_]]:
     """3D-Odometry (``method="3d"``) or the standard method over ``N`` cycles: ``t (N,)`` s,
     ``wheel_angle (N, 6)``, ``bogie (N, 2)``, ``fork (N,)``, ``steering (N, 2)``, ``roll (N,)``, ``pitch (N,)`` rad;
@@ -252,6 +253,7 @@ class Odometry:
         link_rotation_noise_rad: float = 1.7e-3,
         heading_from_steering: bool = False,
         bogie_slip_ratio: float = 1.3,
+        track_scale: float = 1.0,
     ) -> None: ...
     def update(
         self,

@@ -10,6 +10,15 @@ encoders) in the plane whose orientation the inclinometer gives, and projects it
 
 Both consume only sensor streams of a :class:`~solero.SensorLog` (``encoders``, ``joints``,
 ``inclinometer``), so a real rover's log works the same as the simulator's.
+
+Both take the heading change from the left/right difference of the wheels' rolling over the track.
+Wheels that scrub sideways in a turn (SOLERO's four fixed bogie wheels: their axles cannot all pass
+through the turn's centre) roll a larger difference than the turn needs, and the heading
+over-reports the turns (the simulated SOLERO: 5 % at 1 m radius, 8-9 % at 0.67 m on flat ground,
+7-16 % over random ground). As for any odometry, the effective track is calibrated:
+:func:`calibrate_track_scale` fits it to a drive on level ground against the rover's gyro (or a
+truth), and ``run(..., track_scale=)`` uses it: ``cal = calibrate_track_scale(calibration_log)``,
+then ``run(log, "3d", track_scale=cal.track_scale)``. The default, 1, is the paper's kinematics.
 """
 
 from __future__ import annotations
@@ -25,7 +34,16 @@ from .errors import InputError
 from .log import SensorLog
 from .trajectory import Trajectory
 
-__all__ = ["METHODS", "Odometry", "OdometryResult", "frozen_encoders", "run", "run_with_contacts"]
+__all__ = [
+    "METHODS",
+    "Odometry",
+    "OdometryResult",
+    "TrackCalibration",
+    "calibrate_track_scale",
+    "frozen_encoders",
+    "run",
+    "run_with_contacts",
+]
 
 METHODS = ("3d", "standard")
 Odometry = _core.Odometry
@@ -81,6 +99,7 @@ def run_with_contacts(
     link_rotation_noise_rad: float = 1.7e-3,
     heading_from_steering: bool = False,
     bogie_slip_ratio: float = 1.3,
+    track_scale: float = 1.0,
 ) -> OdometryResult:
     """Odometry over a whole log, in one call into Rust.
 
@@ -111,6 +130,11 @@ def run_with_contacts(
             in a stall on a slope four bogie wheels spin while the front and rear wheels hold), and
             the step's motion is scaled to the front and rear wheels' and its heading change taken
             from the steered wheels. 0 turns it off.
+        track_scale: the effective track over the geometric one (both methods): the heading change
+            from the left/right difference is divided by it. Wheels that scrub sideways in a turn
+            (SOLERO's four fixed bogie wheels) roll a larger difference than the turn needs, so the
+            kinematics over-reports turns; :func:`calibrate_track_scale` fits the ratio to a
+            calibration drive. 1: the geometry's track (the paper's kinematics).
 
     Raises:
         InputError: an unknown method, missing streams, mismatched lengths, non-finite readings,
@@ -157,6 +181,7 @@ def run_with_contacts(
         float(link_rotation_noise_rad),
         bool(heading_from_steering),
         float(bogie_slip_ratio),
+        float(track_scale),
     )
     traj = Trajectory(t, out["poses"], name=f"odometry ({method})")
     return OdometryResult(traj, out["contact_angle"], out["contact_updated"])
@@ -165,6 +190,136 @@ def run_with_contacts(
 def run(log: SensorLog, method: str = "3d", **kwargs: object) -> Trajectory:
     """The odometry's trajectory over a whole log (see :func:`run_with_contacts` for the arguments)."""
     return run_with_contacts(log, method, **kwargs).trajectory  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class TrackCalibration:
+    """The effective track fitted to a calibration drive (:func:`calibrate_track_scale`).
+
+    Attributes:
+        track_scale: the effective track over the geometric one, for ``run(..., track_scale=)``: the
+            odometry's heading change per unit of the reference's (> 1: the kinematics over-reports
+            turns).
+        gyro_bias: the z-gyro bias fitted with it, rad/s (0 against the truth).
+        turned_rad: the reference's turning over the drive (the sum of its heading changes' sizes
+            over the windows), rad.
+        windows: how many windows the fit used.
+        residual_rad: the RMS of the fit's residual heading changes per window, rad.
+    """
+
+    track_scale: float
+    gyro_bias: float
+    turned_rad: float
+    windows: int
+    residual_rad: float
+
+
+#: Least turning a calibration drive must contain, rad (30°).
+MIN_CALIBRATION_TURN_RAD = math.radians(30.0)
+
+
+def calibrate_track_scale(
+    log: SensorLog,
+    method: str = "3d",
+    *,
+    reference: str = "imu",
+    window_s: float = 1.0,
+    **settings: object,
+) -> TrackCalibration:
+    """Fits the effective track (``track_scale``) to a calibration drive on level ground, as
+    odometry calibration does (Borenstein and Feng's UMBmark): the odometry's heading change over
+    each window of ``window_s`` against the reference's, by least squares.
+
+    - ``reference="imu"``: the body-frame z gyro (``log.imu.gyro`` turned by
+      ``log.meta["body_from_imu"]`` where the log has it), integrated over each window; its bias is
+      fitted with the scale, ``d_odometry = s (d_gyro - b dt)``, which the drive separates where it
+      also goes straight or turns both ways (or stands still).
+    - ``reference="truth"``: the log's true heading (a simulator's log).
+
+    On level ground the gyro's z rate is the heading's rate; over slopes it is not, and the fit
+    would take the difference for the track. The drive must turn by at least 30° in all.
+
+    Args:
+        log: a drive with the odometry's streams and ``imu`` (or ``truth``).
+        method: the odometry, ``"3d"`` or ``"standard"``.
+        reference: ``"imu"`` or ``"truth"``.
+        window_s: the windows' length, s.
+        settings: other settings of :func:`run_with_contacts` (not ``track_scale``).
+
+    Raises:
+        InputError: a missing stream, a bad argument, a drive that turns too little, or one whose
+            turns cannot be told from the gyro's bias (one constant turn with no straight, still or
+            opposite stretch).
+    """
+    if not isinstance(log, SensorLog):
+        raise InputError(f"log: expected a solero.SensorLog, got {type(log).__name__}")
+    if reference not in ("imu", "truth"):
+        raise InputError(f"reference: expected 'imu' or 'truth', got {reference!r}")
+    if not (
+        isinstance(window_s, (int, float))
+        and not isinstance(window_s, bool)
+        and math.isfinite(window_s)
+        and window_s > 0
+    ):
+        raise InputError(f"window_s: expected a duration > 0 s, got {window_s!r}")
+    if "track_scale" in settings:
+        raise InputError("track_scale: calibrate_track_scale fits it; do not pass one")
+    odo = run(log, method, **settings)  # type: ignore[arg-type]
+    t0, t1 = float(odo.t[0]), float(odo.t[-1])
+    if reference == "truth":
+        if log.truth is None:
+            raise InputError("reference: 'truth' needs a log with a truth trajectory")
+        t0, t1 = max(t0, float(log.truth.t[0])), min(t1, float(log.truth.t[-1]))
+    else:
+        if "imu" not in log:
+            raise InputError(f"reference: 'imu' needs an 'imu' stream; the log has {list(log.streams)}")
+        imu = log.imu
+        t0, t1 = max(t0, float(imu.t[0])), min(t1, float(imu.t[-1]))
+    edges = np.arange(t0, t1 + 1e-9, float(window_s))
+    if len(edges) < 3:
+        raise InputError(f"log: {t1 - t0:.1f} s of common data is too short for windows of {window_s:g} s")
+    yaw_odo = np.unwrap(_core.euler_zyx_from_quat(np.ascontiguousarray(odo.interpolate(edges).quaternions))[:, 2])
+    d_odo = np.diff(yaw_odo)
+    dt = np.diff(edges)
+    if reference == "truth":
+        q = np.ascontiguousarray(log.truth.interpolate(edges).quaternions)
+        d_ref = np.diff(np.unwrap(_core.euler_zyx_from_quat(q)[:, 2]))
+        design = d_ref[:, None]
+    else:
+        gyro = float_array(imu.gyro, "log.imu.gyro", (len(imu.t), 3))
+        if "body_from_imu" in log.meta:
+            pose = float_array(log.meta["body_from_imu"], "log.meta['body_from_imu']", (7,))
+            rot = _core.quat_to_rotation_matrix(np.ascontiguousarray(pose[None, 3:]))[0]
+            gyro = gyro @ rot.T
+        # the z rate integrated (trapezoid) to each window edge
+        wz = gyro[:, 2]
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * (wz[1:] + wz[:-1]) * np.diff(imu.t))])
+        d_ref = np.diff(np.interp(edges, imu.t, cum))
+        design = np.column_stack([d_ref, -dt])
+    turned = float(np.sum(np.abs(d_ref)))
+    if turned < MIN_CALIBRATION_TURN_RAD:
+        raise InputError(
+            f"log: the drive turns {math.degrees(turned):.0f}° in all; a calibration needs at least "
+            f"{math.degrees(MIN_CALIBRATION_TURN_RAD):.0f}°"
+        )
+    if design.shape[1] == 2:
+        # the scale and the bias are told apart only by windows whose turn is not proportional to
+        # their length: a constant turn leaves the two columns parallel
+        sv = np.linalg.svd(design / np.linalg.norm(design, axis=0), compute_uv=False)
+        if sv[-1] < 0.05 * sv[0]:
+            raise InputError(
+                "log: the drive's turns cannot be told from the gyro's bias (one constant turn); "
+                "drive straight, stand still or turn both ways as well"
+            )
+    coef, *_ = np.linalg.lstsq(design, d_odo, rcond=None)
+    scale = float(coef[0])
+    if not (math.isfinite(scale) and scale > 0):
+        raise InputError(
+            f"log: the fitted track scale {scale:g} is not a ratio > 0 (does the odometry turn with the reference?)"
+        )
+    bias = float(coef[1] / scale) if design.shape[1] == 2 else 0.0
+    residual = d_odo - design @ coef
+    return TrackCalibration(scale, bias, turned, len(d_odo), float(np.sqrt(np.mean(residual**2))))
 
 
 def frozen_encoders(log: SensorLog, *, min_cycles: int = 5, min_speed_m_s: float = 0.02) -> np.ndarray:

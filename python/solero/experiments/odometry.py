@@ -126,15 +126,35 @@ FULL_3D_WAYPOINTS = [(0.6, 0.0), (1.2, 0.1), (1.7, 0.35), (2.1, 0.7)]
 FULL_3D_OTHER_TERRAINS = 5  # hills drawn with the next seeds: how far the one run generalises
 
 
-def _full_3d_run(terrain_seed: int, seed: int) -> tuple[object, dict[str, dict[str, float]], dict[str, object]]:
+#: The calibration drive of the effective track (:func:`track_calibration_log`): on flat ground at
+#: 0.1 m/s, this long at each of these curvatures (1/m), a left turn then a right one.
+TRACK_CALIBRATION_S = 25.0
+TRACK_CALIBRATION_CURVATURES = (1.0, -1.0)
+
+
+def track_calibration_log(seed: int):
+    """The effective track's calibration drive: flat ground, two 25 s turns of 1 m radius, left then
+    right (:data:`TRACK_CALIBRATION_CURVATURES`), the rover's own sensors (seed ``seed``)."""
+    k1, k2 = TRACK_CALIBRATION_CURVATURES
+    log = Rover(Terrain.flat(), seed=seed).run(
+        2 * TRACK_CALIBRATION_S, lambda t: (0.1, k1 if t < TRACK_CALIBRATION_S else k2)
+    )
+    return require_sound(log, "the effective track's calibration drive")
+
+
+def _full_3d_run(
+    terrain_seed: int, seed: int, track_scale: float
+) -> tuple[object, dict[str, dict[str, float]], dict[str, object]]:
     """The full-3D path over ``Terrain.hills(terrain_seed)``: (whether the run completed and its
-    truth, the goal errors of both odometries, their trajectories)."""
+    truth, the goal errors of both odometries and of 3D-Odometry with the calibrated effective
+    track, ``"3d_calibrated"``, their trajectories)."""
     terrain = Terrain.hills(seed=terrain_seed, amplitude=0.05, wavelength=0.8, size=6.0)
     log = require_sound(
         Rover(terrain, seed=seed).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M),
         f"full 3D over Terrain.hills(seed={terrain_seed})",
     )
     trajs = {method: odometry.run(log, method) for method in ("3d", "standard")}
+    trajs["3d_calibrated"] = odometry.run(log, "3d", track_scale=track_scale)
     res = {}
     for method, tr in trajs.items():
         g = ev.goal_error(tr, log.truth)
@@ -158,13 +178,23 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
     # The same path over other hills (terrain seeds after the claim's): the paper reports one run;
     # these say how typical it is.
     terrain_seeds = [ctx.seed + 4] + [ctx.seed + 5 + k for k in range(0 if ctx.quick else FULL_3D_OTHER_TERRAINS)]
-    results = parallel_map(_full_3d_run, [(s, ctx.seed) for s in terrain_seeds], ctx.workers)
+    # The effective track, calibrated as a field team would: a drive on flat ground against the
+    # rover's own gyro (its four fixed bogie wheels scrub sideways in turns).
+    calibration = odometry.calibrate_track_scale(track_calibration_log(ctx.seed), reference="imu")
+    scale = calibration.track_scale
+    results = parallel_map(_full_3d_run, [(s, ctx.seed, scale) for s in terrain_seeds], ctx.workers)
     ((completed, truth), res, trajs), rest = results[0], results[1:]
     others = [other["3d"] for (done, _), other, _ in rest if done]
+    others_cal = [other["3d_calibrated"] for (done, _), other, _ in rest if done]
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for method, colour in (("3d", "tab:green"), ("standard", "tab:red")):
+    for method, colour in (("3d", "tab:green"), ("3d_calibrated", "tab:blue"), ("standard", "tab:red")):
         tr = trajs[method]
-        axes[0].plot(tr.positions[:, 0], tr.positions[:, 1], colour, label=method)
+        axes[0].plot(
+            tr.positions[:, 0],
+            tr.positions[:, 1],
+            colour,
+            label=method.replace("_", ", ") + (" track" if "cal" in method else ""),
+        )
         axes[1].plot(tr.distances(), tr.positions[:, 2], colour, label=method)
     axes[0].plot(truth.positions[:, 0], truth.positions[:, 1], "k", label="truth")
     axes[1].plot(truth.distances(), truth.positions[:, 2], "k", label="truth")
@@ -191,20 +221,41 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
             f"εψ {summary['yaw']['median']:.1f}° ({summary['yaw']['max']:.1f}°) = {summary['yaw_pct']['median']:.1f} ({summary['yaw_pct']['max']:.1f}) %, "
             f"{passing} of {len(others)} within twice the paper's"
         )
+    rc = res["3d_calibrated"]
+    within_cal = _within_twice_paper(rc)
+    spread_cal = ""
+    if others_cal:
+        med = {axis: float(np.median([o[axis] for o in others_cal])) for axis in ("yaw", "yaw_pct")}
+        worst = {axis: float(np.max([o[axis] for o in others_cal])) for axis in ("yaw", "yaw_pct")}
+        spread_cal = (
+            f"; on the other hills median (worst) εψ {med['yaw']:.1f}° ({worst['yaw']:.1f}°) = {med['yaw_pct']:.1f} "
+            f"({worst['yaw_pct']:.1f}) %, {sum(_within_twice_paper(o) for o in others_cal)} of {len(others_cal)} within twice the paper's"
+        )
     claim = ClaimResult(
         "S3.full_3d",
         f"3D-Odometry over {r['path_length']:.2f} m: εx {r['x']:.1f} %, εy {r['y']:.1f} %, εz {r['z']:.1f} %, "
         f"εψ {r['yaw']:.1f}° = {yaw_pct:.1f} % of {r['heading_change']:.0f}° turned "
         f"(standard: {res['standard']['x']:.1f} / {res['standard']['y']:.1f} / {res['standard']['z']:.1f} %); within twice the paper's: {within}"
-        f"{spread}",
+        f"{spread}. With the effective track calibrated on flat ground against the gyro (track_scale {scale:.3f}): "
+        f"εx {rc['x']:.1f} %, εy {rc['y']:.1f} %, εz {rc['z']:.1f} %, εψ {rc['yaw']:.1f}° = {rc['yaw_pct']:.1f} %; "
+        f"within twice the paper's: {within_cal}{spread_cal}",
         within,
         f"Terrain.hills(seed={ctx.seed + 4}, 5 cm, 0.8 m), waypoints {waypoints}, 0.1 m/s, default noise; yaw % of the accumulated heading change. "
-        f"The claim is the one run, as the paper's; the other hills (seeds {ctx.seed + 5}-{ctx.seed + 4 + FULL_3D_OTHER_TERRAINS}, same path) are reported beside it.",
+        f"The claim is the one run, as the paper's, with the paper's kinematics (the geometric track); the other hills (seeds "
+        f"{ctx.seed + 5}-{ctx.seed + 4 + FULL_3D_OTHER_TERRAINS}, same path) are reported beside it, and 3D-Odometry with the "
+        f"effective track fitted to a calibration drive on flat ground (two 25 s turns of 1 m radius, left and right, against the "
+        f"rover's gyro: odometry.calibrate_track_scale; its z-gyro bias fitted {calibration.gyro_bias:.2e} rad/s).",
     )
     metrics = {
         "methods": res,
         "completed": completed,
-        "other_terrains": {"runs": others, "summary": summary},
+        "other_terrains": {"runs": others, "summary": summary, "calibrated_runs": others_cal},
+        "track_calibration": {
+            "track_scale": scale,
+            "gyro_bias": calibration.gyro_bias,
+            "turned_rad": calibration.turned_rad,
+            "residual_rad": calibration.residual_rad,
+        },
     }
     return ExperimentResult(metrics, [claim], [figure])
 

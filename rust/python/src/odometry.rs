@@ -27,6 +27,7 @@ fn settings(
     link_rotation_noise_rad: f64,
     heading_from_steering: bool,
     bogie_slip_ratio: f64,
+    track_scale: f64,
 ) -> PyResult<OdometrySettings> {
     let s = OdometrySettings {
         method: Method::parse(method).or_input_error(py)?,
@@ -40,6 +41,7 @@ fn settings(
         link_rotation_noise_rad,
         heading_from_steering,
         bogie_slip_ratio,
+        track_scale,
     };
     s.validate().or_input_error(py)?;
     Ok(s)
@@ -93,7 +95,7 @@ fn steps_to_dict<'py>(py: Python<'py>, steps: &[Step]) -> PyResult<Bound<'py, Py
 /// `roll (N,)`, `pitch (N,)`. Returns a dict of `poses (N, 7)`, `contact_angle (N, 6)`,
 /// `contact_updated (N, 6)`, `displacement (N, 3)` and `yaw_change (N,)`.
 #[pyfunction]
-#[pyo3(signature = (geometry, method, t, wheel_angle, bogie, fork, steering, roll, pitch, initial_pose=None, min_link_rotation_rad=2e-4, min_contact_motion_m=2e-4, min_step_m=8e-3, ground_change_rad2_per_m=3.0, rolling_noise=0.03, max_contact_angle_rad=0.9, ground_memory_m=0.0, link_rotation_noise_rad=1.7e-3, heading_from_steering=false, bogie_slip_ratio=1.3))]
+#[pyo3(signature = (geometry, method, t, wheel_angle, bogie, fork, steering, roll, pitch, initial_pose=None, min_link_rotation_rad=2e-4, min_contact_motion_m=2e-4, min_step_m=8e-3, ground_change_rad2_per_m=3.0, rolling_noise=0.03, max_contact_angle_rad=0.9, ground_memory_m=0.0, link_rotation_noise_rad=1.7e-3, heading_from_steering=false, bogie_slip_ratio=1.3, track_scale=1.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn odometry_run<'py>(
     py: Python<'py>,
@@ -117,6 +119,7 @@ pub fn odometry_run<'py>(
     link_rotation_noise_rad: f64,
     heading_from_steering: bool,
     bogie_slip_ratio: f64,
+    track_scale: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = settings(
         py,
@@ -131,6 +134,7 @@ pub fn odometry_run<'py>(
         link_rotation_noise_rad,
         heading_from_steering,
         bogie_slip_ratio,
+        track_scale,
     )?;
     let t = vector(t, "t")?;
     let w = rows::<6>(wheel_angle, "wheel_angle")?;
@@ -210,7 +214,7 @@ pub struct PyOdometry {
 #[pymethods]
 impl PyOdometry {
     #[new]
-    #[pyo3(signature = (geometry, method="3d", initial_pose=None, min_link_rotation_rad=2e-4, min_contact_motion_m=2e-4, min_step_m=8e-3, ground_change_rad2_per_m=3.0, rolling_noise=0.03, max_contact_angle_rad=0.9, ground_memory_m=0.0, link_rotation_noise_rad=1.7e-3, heading_from_steering=false, bogie_slip_ratio=1.3))]
+    #[pyo3(signature = (geometry, method="3d", initial_pose=None, min_link_rotation_rad=2e-4, min_contact_motion_m=2e-4, min_step_m=8e-3, ground_change_rad2_per_m=3.0, rolling_noise=0.03, max_contact_angle_rad=0.9, ground_memory_m=0.0, link_rotation_noise_rad=1.7e-3, heading_from_steering=false, bogie_slip_ratio=1.3, track_scale=1.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -227,6 +231,7 @@ impl PyOdometry {
         link_rotation_noise_rad: f64,
         heading_from_steering: bool,
         bogie_slip_ratio: f64,
+        track_scale: f64,
     ) -> PyResult<Self> {
         let s = settings(
             py,
@@ -241,6 +246,7 @@ impl PyOdometry {
             link_rotation_noise_rad,
             heading_from_steering,
             bogie_slip_ratio,
+            track_scale,
         )?;
         let inner =
             Odometry::new(geometry.inner.clone(), s, initial(initial_pose)?).or_input_error(py)?;

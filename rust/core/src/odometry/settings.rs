@@ -66,6 +66,14 @@ pub struct OdometrySettings {
     /// (a driven wheel that slips over-counts): the step's motion is scaled to the front and rear
     /// wheels' and its heading change taken from the steered wheels. 0 turns it off; otherwise > 1.
     pub bogie_slip_ratio: f64,
+    /// The effective track over the geometric one: the heading change from the wheels' left/right
+    /// difference is divided by it (3D-Odometry's bogies and the standard method alike). Wheels
+    /// that scrub sideways in a turn (SOLERO's four fixed bogie wheels, whose axles cannot all
+    /// pass through the turn's centre) roll a larger left/right difference than the turn needs,
+    /// as a skid-steered vehicle's do: the effective track is wider than the wheels' spacing
+    /// (Borenstein and Feng's UMBmark calibrates it; `solero.odometry.calibrate_track_scale`
+    /// fits it to a calibration drive). 1: the geometry's track, the paper's kinematics.
+    pub track_scale: f64,
 }
 
 impl Default for OdometrySettings {
@@ -82,6 +90,7 @@ impl Default for OdometrySettings {
             link_rotation_noise_rad: 1.7e-3,
             heading_from_steering: false,
             bogie_slip_ratio: 1.3,
+            track_scale: 1.0,
         }
     }
 }
@@ -117,6 +126,13 @@ impl OdometrySettings {
                 name: "ground_memory_m".into(),
                 expected: "a finite value >= 0 (0: off)".into(),
                 got: self.ground_memory_m.to_string(),
+            });
+        }
+        if !(self.track_scale.is_finite() && self.track_scale > 0.0) {
+            return Err(OdometryError::InvalidSetting {
+                name: "track_scale".into(),
+                expected: "a finite ratio > 0 (1: the geometric track)".into(),
+                got: self.track_scale.to_string(),
             });
         }
         let ratio = self.bogie_slip_ratio;

@@ -16,7 +16,7 @@ impl Odometry {
         let forward = 0.5 * (left + right);
         (
             Vector3::new(forward, 0.0, 0.0),
-            (right - left) / self.track,
+            (right - left) / (self.track * self.settings.track_scale),
             [false; N_WHEELS],
         )
     }

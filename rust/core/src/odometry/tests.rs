@@ -346,3 +346,54 @@ fn bad_readings_are_refused() {
     .is_err());
     assert!(Method::parse("2d").is_err());
 }
+
+#[test]
+fn the_effective_track_divides_the_heading_change() {
+    // The right wheels roll 10 % farther than the left ones on level ground: a turn, whose
+    // heading change `track_scale` divides (both methods), while the distance stays.
+    let g = shrimp();
+    let r = g.wheel_radius_m;
+    let readings: Vec<Reading> = (0..101)
+        .map(|k| {
+            let mut reading = reading(k as f64 * 0.02, 0.0, [0.0; 2], 0.0);
+            let d = k as f64 * 1e-3 / r;
+            reading.wheel_angle = [d * 1.05, d, d * 1.1, d, d * 1.1, d * 1.05];
+            reading
+        })
+        .collect();
+    for method in [Method::ThreeD, Method::Standard] {
+        let run_with = |track_scale: f64| {
+            let s = OdometrySettings {
+                method,
+                track_scale,
+                ..Default::default()
+            };
+            let steps = run(&g, s, Pose::identity(), &readings).unwrap();
+            let p = steps.last().unwrap().pose;
+            (
+                crate::geometry::euler_zyx_from_quat(&p.rotation).z,
+                p.translation.vector.norm(),
+            )
+        };
+        let ((yaw1, d1), (yaw2, d2)) = (run_with(1.0), run_with(2.0));
+        assert!(
+            yaw1 > 0.01,
+            "{method:?}: the right wheels' extra rolling is a left turn: {yaw1}"
+        );
+        assert!(
+            (yaw2 - 0.5 * yaw1).abs() < 1e-9 * yaw1.abs().max(1.0),
+            "{method:?}: {yaw1} / {yaw2}"
+        );
+        assert!(
+            (d1 - d2).abs() < 0.01 * d1,
+            "{method:?}: the distance {d1} / {d2}"
+        );
+    }
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let s = OdometrySettings {
+            track_scale: bad,
+            ..Default::default()
+        };
+        assert!(s.validate().is_err(), "track_scale {bad} accepted");
+    }
+}

@@ -108,8 +108,10 @@ impl Odometry {
         let yaw_change = if self.settings.heading_from_steering || bogies_slip {
             (d[0] * sf.sin() - d[5] * sr.sin()) / wheelbase
         } else {
-            // The difference of the two bogies along body x; their link midpoints lie at the wheels' y.
-            (mids[1].x - mids[0].x) / (self.mid_from_o[0].y - self.mid_from_o[1].y)
+            // The difference of the two bogies along body x; their link midpoints lie at the wheels' y
+            // (times the effective track's ratio to it, `track_scale`).
+            (mids[1].x - mids[0].x)
+                / ((self.mid_from_o[0].y - self.mid_from_o[1].y) * self.settings.track_scale)
         };
         // The front and rear wheels' motion in the body frame: O's motion, the body's rotation, and
         // (front) the fork's articulation.
