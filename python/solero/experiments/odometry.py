@@ -328,22 +328,28 @@ RANDOM_GROUND_WAYPOINTS = [(1.0, 0.0), (2.0, 0.25), (3.0, 0.0)]
 RANDOM_GROUND_SEEDS = 10
 
 
-def random_ground_run(seed: int) -> dict:
+def random_ground_run(seed: int, track_scale: float | None = None) -> dict:
     """One run of the random-ground family: both odometries over ``Terrain.random(seed)`` along
-    :data:`RANDOM_GROUND_WAYPOINTS` (sensor-noise seed = terrain seed). Returns per method the z
-    profile RMS (m) and the goal errors (%, yaw in degrees), and the run's contact report."""
+    :data:`RANDOM_GROUND_WAYPOINTS` (sensor-noise seed = terrain seed), and with ``track_scale``
+    3D-Odometry with that effective track as well (``"3d_calibrated"``). Returns per method the z
+    profile RMS (m) and the goal errors (%, yaw in degrees and ``yaw_pct`` of the heading change),
+    and the run's contact report."""
     log = require_sound(
         Rover(Terrain.random(seed), seed=seed).drive(RANDOM_GROUND_WAYPOINTS, speed=0.1, run_out=RUN_OUT_M),
         f"random ground seed {seed}",
     )
     row: dict = {"seed": seed, "outcome": log.meta["outcome"]}
-    for method in ("3d", "standard"):
-        tr = odometry.run(log, method)
+    runs = {"3d": ("3d", 1.0), "standard": ("standard", 1.0)}
+    if track_scale is not None:
+        runs["3d_calibrated"] = ("3d", float(track_scale))
+    for name, (method, scale) in runs.items():
+        tr = odometry.run(log, method, track_scale=scale)
         _, e = ev.position_errors(tr, log.truth)
         g = ev.goal_error(tr, log.truth)
-        row[method] = {
+        row[name] = {
             "z_rms_m": float(np.sqrt(np.mean(e[:, 2] ** 2))),
             **{k: float(g[k]) for k in ("x", "y", "z", "yaw", "path_length")},
+            "yaw_pct": float(g["yaw_pct"]) if g["yaw_pct"] is not None else float("inf"),
         }
     report = contact_report(log)
     row["six_wheels"] = report.six_wheels
@@ -354,11 +360,21 @@ def random_ground_run(seed: int) -> dict:
 def run_random_ground(ctx: Context) -> ExperimentResult:
     """3D-Odometry on ground no experiment was tuned on (issue #16): the random-heightfield family."""
     seeds = [ctx.seed + k for k in range(2 if ctx.quick else RANDOM_GROUND_SEEDS)]
-    rows = parallel_map(random_ground_run, [(s,) for s in seeds], ctx.workers)
+    # the effective track from the full-3D experiment's calibration drive (flat ground, the gyro)
+    scale = odometry.calibrate_track_scale(track_calibration_log(ctx.seed), reference="imu").track_scale
+    rows = parallel_map(random_ground_run, [(s, scale) for s in seeds], ctx.workers)
     done = [r for r in rows if r["outcome"] == "reached"]
     z_better = [r["3d"]["z_rms_m"] < r["standard"]["z_rms_m"] for r in done]
     within = [all(r["3d"][a] <= 2 * PAPER_FULL_3D[a] for a in ("x", "y", "z")) for r in done]
     worst = {a: max(r["3d"][a] for r in done) for a in ("x", "y", "z", "yaw")} if done else {}
+
+    def within_paper(r: dict) -> bool:  # the paper's own errors (not twice), heading included
+        return all(r[a] <= PAPER_FULL_3D[a] for a in ("x", "y", "z")) and r["yaw_pct"] <= PAPER_FULL_3D["yaw"]
+
+    paper = {m: sum(within_paper(r[m]) for r in done) for m in ("3d", "3d_calibrated")}
+    median_yaw = {
+        m: float(np.median([r[m]["yaw"] for r in done])) if done else float("nan") for m in ("3d", "3d_calibrated")
+    }
     fig, ax = plt.subplots(figsize=(6, 3.4))
     ax.plot(seeds, [r["standard"]["z_rms_m"] * 1e3 for r in rows], "o", color="tab:red", label="standard")
     ax.plot(seeds, [r["3d"]["z_rms_m"] * 1e3 for r in rows], "o", color="tab:green", label="3D-Odometry")
@@ -372,9 +388,19 @@ def run_random_ground(ctx: Context) -> ExperimentResult:
         f"standard method's in {sum(z_better)} of {len(done)}; its goal error within twice the paper's on x, y and z in "
         f"{sum(within)} of {len(done)} (worst εx {worst.get('x', float('nan')):.2f} %, εy {worst.get('y', float('nan')):.2f} %, "
         f"εz {worst.get('z', float('nan')):.2f} %, εψ {worst.get('yaw', float('nan')):.1f}°); the front wheel beyond the "
-        f"fork's travel in {np.mean([r['beyond_travel'] for r in rows]):.0%} of the cycles on average (contact_report)."
+        f"fork's travel in {np.mean([r['beyond_travel'] for r in rows]):.0%} of the cycles on average (contact_report). "
+        f"Within the paper's own errors (εx 1.4, εy 2, εz 2.8 %, εψ 4 % of the turn): {paper['3d']} of {len(done)} with the "
+        f"geometric track (median εψ {median_yaw['3d']:.1f}°), {paper['3d_calibrated']} of {len(done)} with the effective track "
+        f"calibrated on flat ground against the gyro (track_scale {scale:.3f}; median εψ {median_yaw['3d_calibrated']:.1f}°)."
     )
-    metrics = {"runs": rows, "z_better": int(sum(z_better)), "within_twice_paper": int(sum(within)), "n": len(done)}
+    metrics = {
+        "runs": rows,
+        "z_better": int(sum(z_better)),
+        "within_twice_paper": int(sum(within)),
+        "n": len(done),
+        "track_scale": scale,
+        "within_paper": paper,
+    }
     return ExperimentResult(metrics, [], [figure], notes=notes)
 
 
