@@ -274,6 +274,12 @@ def test_a_track_calibration_refuses_drives_that_cannot_fit_it(calibration_drive
     assert solero.odometry.calibrate_track_scale(one_turn, reference="truth").track_scale > 1.0
     with pytest.raises(InputError, match="reference"):
         solero.odometry.calibrate_track_scale(calibration_drive, reference="gps")
+    sensors_only = solero.SensorLog(
+        {n: calibration_drive[n] for n in ("encoders", "joints", "inclinometer")}, meta=calibration_drive.meta
+    )
+    for reference in ("imu", "truth"):
+        with pytest.raises(InputError, match=f"reference: '{reference}' needs an? '{reference}' stream"):
+            solero.odometry.calibrate_track_scale(sensors_only, reference=reference)
     with pytest.raises(InputError, match="window_s"):
         solero.odometry.calibrate_track_scale(calibration_drive, window_s=0.0)
     with pytest.raises(InputError, match="track_scale"):

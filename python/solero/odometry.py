@@ -267,8 +267,8 @@ def calibrate_track_scale(
     odo = run(log, method, **settings)  # type: ignore[arg-type]
     t0, t1 = float(odo.t[0]), float(odo.t[-1])
     if reference == "truth":
-        if log.truth is None:
-            raise InputError("reference: 'truth' needs a log with a truth trajectory")
+        if "truth" not in log:
+            raise InputError(f"reference: 'truth' needs a 'truth' stream; the log has {list(log.streams)}")
         t0, t1 = max(t0, float(log.truth.t[0])), min(t1, float(log.truth.t[-1]))
     else:
         if "imu" not in log:
