@@ -307,3 +307,37 @@ def test_3d_odometry_on_random_ground_beats_the_standard_z_profile_within_twice_
     for r in rows:
         for axis in ("x", "y", "z"):
             assert r["3d"][axis] <= 2 * PAPER_FULL_3D[axis], (r["seed"], axis, r["3d"][axis])
+
+
+@pytest.fixture(scope="module")
+def contact_angles(tmp_path_factory):
+    from solero.experiments import Context
+    from solero.experiments.odometry import run_contact_angles
+
+    result = run_contact_angles(Context(tmp_path_factory.mktemp("contacts"), quick=False))
+    print(result.notes)
+    return result.metrics
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue #16's Must: contact angles within 5° RMS on the block and the hills; measured 12.7-22.2° "
+    "(block) and 2.8-18.3° (hills) per wheel, their medians 0.4-3°: the top tenth of the samples carries "
+    "80-96 % of the squared error (a wheel stalled against a face, a landing after a drop, slip), and exact "
+    "sensors leave it as large (the next test)",
+)
+def test_contact_angles_are_within_5_degrees_rms_on_the_block_and_the_hills(contact_angles):
+    worst = max(max(r.values()) for r in contact_angles["rms_deg"].values())
+    assert worst <= 5.0, contact_angles["rms_deg"]
+
+
+def test_contact_angle_errors_are_the_kinematics_not_the_sensors(contact_angles):
+    """The premise of the xfail above: with exact sensors the contact angles are about as wrong
+    (measured: the mean over the wheels 16.8° against 17.1° on the block, 9.6° against 10.6° on the
+    hills), so it is 3D-Odometry's no-slip kinematics at faces, landings and slip, not noise, that
+    the 5° would have to overcome."""
+    for terrain, noisy in contact_angles["rms_deg"].items():
+        exact = contact_angles["rms_deg_exact_sensors"][terrain]
+        ratio = np.mean(list(exact.values())) / np.mean(list(noisy.values()))
+        print(f"{terrain}: exact / simulated sensors {ratio:.2f}")
+        assert ratio > 0.8, (terrain, exact, noisy)

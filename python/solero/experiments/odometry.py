@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import WHEEL_NAMES, odometry
 from .. import evaluate as ev
-from ..sim import Rover, Terrain, contact_report
+from ..sim import Rover, SensorNoise, Terrain, contact_report
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
 from .parallel import parallel_map
 
@@ -288,8 +288,21 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
     terrains = {"block 11.6 cm": Terrain.steps([0.116], [0.6], lengths=0.5)}
     if not ctx.quick:
         terrains["hills"] = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
-    rows, within = {}, {}
+    rows, within, exact = {}, {}, {}
     for name, terrain in terrains.items():
+        # the same drive with exact sensors: what the kinematics itself gets wrong
+        log = require_sound(
+            Rover(terrain, seed=ctx.seed, noise=SensorNoise.exact()).drive(
+                [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
+            ),
+            f"contact angles over the {name}, exact sensors",
+        )
+        est = odometry.run_with_contacts(log, "3d").contact_angle
+        true, valid = true_contact_angles(log)
+        exact[name] = {
+            w: float(np.degrees(np.sqrt(np.mean((est[valid[:, i], i] - true[valid[:, i], i]) ** 2))))
+            for i, w in enumerate(WHEEL_NAMES)
+        }
         log = require_sound(
             Rover(terrain, seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M),
             f"contact angles over the {name}",
@@ -313,12 +326,15 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         + ", ".join(f"{w} {r[w]:.1f}°" for w in WHEEL_NAMES)
         for n, r in within.items()
     )
+    text_exact = "; ".join(f"{n}: " + ", ".join(f"{w} {v:.1f}°" for w, v in r.items()) for n, r in exact.items())
     return ExperimentResult(
-        {"rms_deg": rows, "rms_deg_fork_off_its_stops": within},
+        {"rms_deg": rows, "rms_deg_fork_off_its_stops": within, "rms_deg_exact_sensors": exact},
         [],
         [],
         notes=f"Contact-angle RMS error per wheel where the wheel touches one surface (goal: 5°): {text}. "
-        f"With the fork off its stops as well: {text_free}.",
+        f"With the fork off its stops as well: {text_free}. The same drives with exact sensors (no noise, "
+        f"bias or quantisation; what 3D-Odometry's no-slip kinematics itself gets wrong at faces, landings and "
+        f"slip): {text_exact}.",
     )
 
 
