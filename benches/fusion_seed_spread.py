@@ -5,14 +5,15 @@ seed=s)``): where the fused error is worse at every seed the terrain decides it,
 agree it is noise.
 
 Beside them, 3D-Odometry's own motion re-integrated with the simulator's true attitude (each
-step's body-frame displacement turned by the true rotation instead of odometry's): the most an
-IMU's attitude can give odometry. Where that ends farther from the goal than odometry alone, no
-filter that takes the distance from odometry and the attitude from the IMU can meet the per-run
-Must: odometry's attitude errors cancel its slip there.
+step's body-frame displacement turned by the true rotation instead of odometry's): what a perfect
+attitude alone does for odometry. A diagnostic, not a bound: where it ends farther from the goal
+than odometry alone, odometry's attitude errors cancel its slip there, and a better attitude does
+not help; a filter that also corrects the distance (or whose attitude errors happen to cancel the
+slip too) can still end closer, as the fused runs over the 2 cm block do.
 
-    python3 benches/fusion_seed_spread.py              # seeds 0-7, about 35 s
+    python3 benches/fusion_seed_spread.py              # seeds 0-7, about 40 s
     python3 benches/fusion_seed_spread.py --seeds 4
-    python3 benches/fusion_seed_spread.py --test-runs  # the 21 runs of tests/test_fusion_sim.py, about 40 s
+    python3 benches/fusion_seed_spread.py --test-runs  # the 21 runs of tests/test_fusion_sim.py, about 25 s
 
 Measured 2026-12-17 (seeds 0-7; odometry / odometry with the true attitude / fused, mm): random
 ground 2, 16.3 +- 1.7 / 20.3 +- 0.6 / 37.1 +- 10.6, the true attitude worse at 7 of 8 seeds and
@@ -29,7 +30,8 @@ import argparse
 import numpy as np
 
 from solero import evaluate, fusion, odometry
-from solero.experiments.odometry import FULL_3D_WAYPOINTS, RANDOM_GROUND_WAYPOINTS, RUN_OUT_M, SHARP_EDGE_RUNS
+from solero.experiments.fusion import imu_odometry_comparison_runs
+from solero.experiments.odometry import RANDOM_GROUND_WAYPOINTS, RUN_OUT_M
 from solero.sim import Rover, Terrain
 
 #: The runs of tests/test_fusion_sim.py that were worse fused: terrain, waypoints, drive options.
@@ -38,22 +40,6 @@ CASES = {
     "random ground 3": (lambda: Terrain.random(3), RANDOM_GROUND_WAYPOINTS, {}),
     "2 cm block": (lambda: Terrain.steps([0.02], [0.6], lengths=0.5), [(1.8, 0.0)], {"timeout": 80}),
 }
-
-
-def test_runs() -> dict:
-    """The 21 runs of tests/test_fusion_sim.py (its ``runs`` fixture): name -> (terrain, sensor
-    seed, waypoints, drive options)."""
-    runs = {}
-    for h in (0.02, 0.035, 0.05, 0.116, 0.13):
-        for seed in range(SHARP_EDGE_RUNS):
-            runs[f"block {100 * h:.1f} cm, seed {seed}"] = (
-                Terrain.steps([h], [0.6], lengths=0.5), seed, [(1.8, 0.0)], {"timeout": 80}
-            )  # fmt: skip
-    hills = Terrain.hills(seed=4, amplitude=0.05, wavelength=0.8, size=6.0)
-    runs["full 3D"] = (hills, 0, FULL_3D_WAYPOINTS, {"timeout": 90})
-    for k in range(5):
-        runs[f"random {k}"] = (Terrain.random(k), k, RANDOM_GROUND_WAYPOINTS, {})
-    return runs
 
 
 def goal_error_mm(traj, truth) -> float:
@@ -91,7 +77,7 @@ def main() -> None:
     if args.test_runs:
         print(f"{'run':24s} {'odometry':>9s} {'true att.':>9s} {'fused':>9s}  (mm at the goal)")
         worse = np.zeros(2, int)
-        for name, (terrain, seed, waypoints, kw) in test_runs().items():
+        for name, (terrain, seed, waypoints, kw) in imu_odometry_comparison_runs().items():
             log = Rover(terrain, seed=seed).drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
             if not log.meta["completed"]:
                 print(f"  {name}: {log.meta['reason']} (left out)")

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from solero import evaluate, fusion, odometry
-from solero.experiments.odometry import FULL_3D_WAYPOINTS, RANDOM_GROUND_WAYPOINTS, RUN_OUT_M, SHARP_EDGE_RUNS
+from solero.experiments.fusion import imu_odometry_comparison_runs
+from solero.experiments.odometry import RANDOM_GROUND_WAYPOINTS, RUN_OUT_M
 from solero.sim import Rover, Terrain
-
-HEIGHTS = (0.02, 0.035, 0.05, 0.116, 0.13)
 
 
 def _goal(traj, truth) -> float:
@@ -20,18 +19,10 @@ def _goal(traj, truth) -> float:
 
 @pytest.fixture(scope="module")
 def runs():
-    logs = {}
-    for h in HEIGHTS:
-        for seed in range(SHARP_EDGE_RUNS):
-            logs[f"block {100 * h:.1f} cm, seed {seed}"] = Rover(
-                Terrain.steps([h], [0.6], lengths=0.5), seed=seed
-            ).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M)
-    hills = Terrain.hills(seed=4, amplitude=0.05, wavelength=0.8, size=6.0)
-    logs["full 3D"] = Rover(hills, seed=0).drive(FULL_3D_WAYPOINTS, speed=0.1, timeout=90, run_out=RUN_OUT_M)
-    for k in range(5):
-        logs[f"random {k}"] = Rover(Terrain.random(k), seed=k).drive(
-            RANDOM_GROUND_WAYPOINTS, speed=0.1, run_out=RUN_OUT_M
-        )
+    logs = {
+        name: Rover(terrain, seed=seed).drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
+        for name, (terrain, seed, waypoints, kw) in imu_odometry_comparison_runs().items()
+    }
     out = {}
     for name, log in logs.items():
         assert log.meta["completed"], f"{name}: {log.meta['reason']}"
@@ -65,9 +56,9 @@ def test_the_imu_improves_odometry_on_average_and_in_most_runs(runs):
     "happen to cancel it at the goal: with near-perfect sensors random 3 ends 22.5 mm ahead fused against 2.7 mm for "
     "odometry, the fused heading 3x better (0.56 against 1.7 deg RMS); an IMU cannot see a 0.5 mm/s speed error. "
     "On the straight blocks the gyro's z bias, unknown without a still phase, costs the fused heading 0.15-0.3 deg "
-    "where odometry's is 0.01-0.07 deg. Even the true attitude (odometry's steps turned by it: "
+    "where odometry's is 0.01-0.07 deg. Even the true attitude alone (odometry's steps turned by it: "
     "benches/fusion_seed_spread.py --test-runs) ends worse than odometry alone on random ground 2 (20.3 against "
-    "16.7 mm; at 7 of 8 sensor seeds) and on the 2 cm block at seeds 1 and 2",
+    "16.7 mm; at 7 of 8 sensor seeds): there a better attitude does not help, only seeing the slip would",
 )
 def test_the_imu_is_at_least_as_good_in_every_run(runs):
     assert all(ef <= eo for eo, ef in runs.values())

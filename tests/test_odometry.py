@@ -197,7 +197,7 @@ def test_full_3d_goal_error_is_within_twice_the_papers_in_x_y_and_z(full_3d):
     strict=True,
     reason="issue #16: with the geometric track (the paper's kinematics) the run's heading error is 4.7° = 10.8 % "
     "of its 44° turn (twice the paper's 4 % is 8 %): SOLERO's four fixed bogie wheels scrub sideways in every turn, "
-    "and their left/right difference over-reports it by 5-9 % on flat ground (7-16 % on random ground); with the "
+    "and their left/right difference over-reports it by 5-8 % on flat ground (1 and 0.67 m radius) (7-16 % on random ground); with the "
     "effective track calibrated on flat ground it is 2.5° = 5.7 % (the next test)",
 )
 def test_full_3d_heading_error_is_within_twice_the_papers(full_3d):
@@ -246,7 +246,7 @@ def test_the_track_calibration_against_the_gyro_agrees_with_the_truth(calibratio
     assert by_truth.track_scale > 1.02
     gyro_scale = log.meta["imu_errors"]["gyro_scale"][2]
     assert abs(by_gyro.track_scale * (1 + gyro_scale) / by_truth.track_scale - 1) < 3e-3
-    assert abs(by_gyro.gyro_bias - log.meta["imu_errors"]["gyro_bias"][2]) < 5e-4
+    assert abs(by_gyro.gyro_bias_rad_s - log.meta["imu_errors"]["gyro_bias"][2]) < 5e-4
     assert by_gyro.turned_rad > np.radians(200)
 
 
@@ -254,7 +254,7 @@ def test_the_calibrated_track_cuts_the_heading_error_on_a_path_it_was_not_fitted
     """Calibrated on the two circles against the gyro, 3D-Odometry and the standard method turn truer
     on another path and another noise seed (a sharper S-bend on flat ground): the heading error at
     the goal falls by at least a third (measured 7.98° -> 4.32° and 7.94° -> 4.28°; the scrub grows
-    with the curvature, 5 % at 1 m radius and 8-9 % at 0.67 m, so one ratio leaves some)."""
+    with the curvature, 5 % at 1 m radius and 8 % at 0.67 m, so one ratio leaves some)."""
     scale = solero.odometry.calibrate_track_scale(calibration_drive).track_scale
     log = Rover(Terrain.flat(), seed=11).drive([(1.0, 0.0), (2.0, 0.6), (3.0, 0.0)], speed=0.1)
     assert log.meta["completed"], log.meta["reason"]
@@ -287,19 +287,41 @@ def test_a_track_calibration_refuses_drives_that_cannot_fit_it(calibration_drive
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(InputError, match="track_scale"):
             solero.odometry.run(flat_log, "3d", track_scale=bad)
+    cal = solero.odometry.calibrate_track_scale
+    with pytest.raises(InputError, match="at least 10"):
+        cal(calibration_drive, window_s=10.0)  # 5 windows for the 2 unknowns
+    circling = Rover(Terrain.flat(), seed=0).run(120.0, (0.1, 2.0))  # about 0.17 rad/s for 2 minutes
+    with pytest.raises(InputError, match=r"window_s: a window of 11 s turns"):
+        cal(circling, window_s=11.0, reference="truth")  # its headings would wrap within a window
+    with pytest.raises(InputError, match="heading_from_steering"):
+        cal(calibration_drive, heading_from_steering=True)
+    with pytest.raises(InputError, match="min_step"):
+        cal(calibration_drive, min_step=0.01)  # not a setting (min_step_m is)
+    assert cal(calibration_drive, window_s=np.float32(1.0)).windows >= 10
+    streams = {n: calibration_drive[n] for n in calibration_drive.streams}
+    tilted = dict(streams)
+    incl = calibration_drive.inclinometer
+    tilted["inclinometer"] = {"t": incl.t, "roll": np.asarray(incl.roll) + 0.2, "pitch": np.asarray(incl.pitch)}
+    with pytest.raises(InputError, match="level ground"):
+        cal(solero.SensorLog(tilted, meta=calibration_drive.meta))
+    with pytest.raises(InputError, match="unit quaternion"):
+        cal(solero.SensorLog(streams, meta={**calibration_drive.meta, "body_from_imu": [0, 0, 0, 2, 0, 0, 0]}))
 
 
 def test_3d_odometry_on_random_ground_beats_the_standard_z_profile_within_twice_the_papers_goal_error():
     # Issue #16: ground no experiment was tuned on (Terrain.random, six seeds at its defaults, an
     # S-bend of 3 m). The paper's Fig. 4 numbers, twice each: εx 2.8 %, εy 4 %, εz 5.6 %.
-    from solero.experiments.odometry import PAPER_FULL_3D, random_ground_run
+    # With the effective track as the experiment calibrates it (flat ground, the gyro) the heading
+    # at the goal, median over the seeds, is better than the geometric track's.
+    from solero.experiments.odometry import PAPER_FULL_3D, random_ground_run, track_calibration_log
 
-    rows = [random_ground_run(seed) for seed in range(6)]
+    scale = solero.odometry.calibrate_track_scale(track_calibration_log(0)).track_scale
+    rows = [random_ground_run(seed, scale) for seed in range(6)]
     for r in rows:
         print(
             f"seed {r['seed']}: z RMS 3D {r['3d']['z_rms_m'] * 1e3:.1f} / standard {r['standard']['z_rms_m'] * 1e3:.1f} mm, "
-            f"3D goal εx {r['3d']['x']:.2f} εy {r['3d']['y']:.2f} εz {r['3d']['z']:.2f} %, εψ {r['3d']['yaw']:.1f}°, "
-            f"beyond the travel {r['beyond_travel']:.0%}"
+            f"3D goal εx {r['3d']['x']:.2f} εy {r['3d']['y']:.2f} εz {r['3d']['z']:.2f} %, εψ {r['3d']['yaw']:.1f}° "
+            f"({r['3d_calibrated']['yaw']:.1f}° calibrated), beyond the travel {r['beyond_travel']:.0%}"
         )
     assert all(r["outcome"] == "reached" for r in rows)
     better = np.mean([r["3d"]["z_rms_m"] < r["standard"]["z_rms_m"] for r in rows])
@@ -307,6 +329,10 @@ def test_3d_odometry_on_random_ground_beats_the_standard_z_profile_within_twice_
     for r in rows:
         for axis in ("x", "y", "z"):
             assert r["3d"][axis] <= 2 * PAPER_FULL_3D[axis], (r["seed"], axis, r["3d"][axis])
+    yaw = [r["3d"]["yaw"] for r in rows]
+    yaw_calibrated = [r["3d_calibrated"]["yaw"] for r in rows]
+    print(f"median heading error at the goal {np.median(yaw):.2f}° -> {np.median(yaw_calibrated):.2f}° calibrated")
+    assert np.median(yaw_calibrated) < np.median(yaw)
 
 
 @pytest.fixture(scope="module")

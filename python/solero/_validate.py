@@ -8,7 +8,7 @@ argument and what was expected.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +59,24 @@ def float_array(
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise InputError(f"{name}: expected finite values, found {arr[tuple(bad)]} at index {tuple(bad.tolist())}")
     return arr
+
+
+def body_from_imu(meta: object) -> np.ndarray | None:
+    """A log's IMU mounting, ``meta["body_from_imu"]``: ``(7,)`` ``x y z qw qx qy qz`` (the IMU's
+    position relative to O and its rotation, body frame), or None where the meta has none.
+
+    Raises:
+        InputError: not 7 finite numbers, or a quaternion that is not a unit one.
+    """
+    if not isinstance(meta, Mapping) or "body_from_imu" not in meta:
+        return None
+    pose = float_array(meta["body_from_imu"], "log.meta['body_from_imu']", (7,))
+    norm = float(np.linalg.norm(pose[3:]))
+    if abs(norm - 1.0) > 1e-6:
+        raise InputError(
+            f"log.meta['body_from_imu']: expected x y z qw qx qy qz with a unit quaternion, got norm {norm:.6g}"
+        )
+    return pose
 
 
 def timestamps(value: object, name: str, *, min_len: int = 0, copy: bool = False) -> np.ndarray:

@@ -103,7 +103,7 @@ import numpy as np
 
 from . import _core
 from . import odometry as _odometry
-from ._validate import float_array
+from ._validate import body_from_imu, float_array
 from .errors import InputError
 from .io.geodetic import gnss_fixes
 from .log import SensorLog
@@ -182,13 +182,9 @@ def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -
     """
     kw: dict[str, float | bool | None] = {}
     meta = log.meta if log is not None else {}
-    if "body_from_imu" in meta:
-        pose = float_array(meta["body_from_imu"], "log.meta['body_from_imu']", (7,))
+    pose = body_from_imu(meta)
+    if pose is not None:
         q = pose[3:]
-        if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
-            raise InputError(
-                f"log.meta['body_from_imu']: expected x y z qw qx qy qz with a unit quaternion, got norm {np.linalg.norm(q):.6g}"
-            )
         kw.update(lever_arm_x=pose[0], lever_arm_y=pose[1], lever_arm_z=pose[2])
         kw.update(imu_qw=q[0], imu_qx=q[1], imu_qy=q[2], imu_qz=q[3])
     elif "imu_position" in meta:

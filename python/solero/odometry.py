@@ -14,7 +14,7 @@ Both consume only sensor streams of a :class:`~solero.SensorLog` (``encoders``, 
 Both take the heading change from the left/right difference of the wheels' rolling over the track.
 Wheels that scrub sideways in a turn (SOLERO's four fixed bogie wheels: their axles cannot all pass
 through the turn's centre) roll a larger difference than the turn needs, and the heading
-over-reports the turns (the simulated SOLERO: 5 % at 1 m radius, 8-9 % at 0.67 m on flat ground,
+over-reports the turns (the simulated SOLERO: 5 % at 1 m radius, 8 % at 0.67 m on flat ground,
 7-16 % over random ground). As for any odometry, the effective track is calibrated:
 :func:`calibrate_track_scale` fits it to a drive on level ground against the rover's gyro (or a
 truth), and ``run(..., track_scale=)`` uses it: ``cal = calibrate_track_scale(calibration_log)``,
@@ -23,13 +23,14 @@ then ``run(log, "3d", track_scale=cal.track_scale)``. The default, 1, is the pap
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _core
-from ._validate import float_array
+from ._validate import body_from_imu, float_array
 from .errors import InputError
 from .log import SensorLog
 from .trajectory import Trajectory
@@ -134,7 +135,9 @@ def run_with_contacts(
             from the left/right difference is divided by it. Wheels that scrub sideways in a turn
             (SOLERO's four fixed bogie wheels) roll a larger difference than the turn needs, so the
             kinematics over-reports turns; :func:`calibrate_track_scale` fits the ratio to a
-            calibration drive. 1: the geometry's track (the paper's kinematics).
+            calibration drive. 1: the geometry's track (the paper's kinematics). A heading taken from
+            the steered wheels (``heading_from_steering``, or a step the slip check hands to them)
+            is not scaled.
 
     Raises:
         InputError: an unknown method, missing streams, mismatched lengths, non-finite readings,
@@ -200,22 +203,33 @@ class TrackCalibration:
         track_scale: the effective track over the geometric one, for ``run(..., track_scale=)``: the
             odometry's heading change per unit of the reference's (> 1: the kinematics over-reports
             turns).
-        gyro_bias: the z-gyro bias fitted with it, rad/s (0 against the truth).
+        gyro_bias_rad_s: the z-gyro bias fitted with it, rad/s (0 against the truth).
         turned_rad: the reference's turning over the drive (the sum of its heading changes' sizes
-            over the windows), rad.
+            over the windows, the gyro's bias removed), rad.
         windows: how many windows the fit used.
         residual_rad: the RMS of the fit's residual heading changes per window, rad.
     """
 
     track_scale: float
-    gyro_bias: float
+    gyro_bias_rad_s: float
     turned_rad: float
     windows: int
     residual_rad: float
 
 
-#: Least turning a calibration drive must contain, rad (30°).
+#: Least turning a calibration drive must contain (the odometry's and the reference's), rad (30°).
 MIN_CALIBRATION_TURN_RAD = math.radians(30.0)
+#: Fewest windows a calibration fits its one or two unknowns to.
+MIN_CALIBRATION_WINDOWS = 10
+#: Largest heading change within one window, rad: more, and the windows are too long to follow it.
+MAX_WINDOW_TURN_RAD = math.pi / 2
+#: Steepest ground a calibration drive may have, rad (RMS of the inclinometer's roll and pitch):
+#: over slopes the gyro's z rate is not the heading's rate.
+MAX_CALIBRATION_TILT_RAD = math.radians(5.0)
+
+
+def _unwrapped_yaw(traj: Trajectory) -> np.ndarray:
+    return np.unwrap(_core.euler_zyx_from_quat(np.ascontiguousarray(traj.quaternions))[:, 2])
 
 
 def calibrate_track_scale(
@@ -233,22 +247,28 @@ def calibrate_track_scale(
     - ``reference="imu"``: the body-frame z gyro (``log.imu.gyro`` turned by
       ``log.meta["body_from_imu"]`` where the log has it), integrated over each window; its bias is
       fitted with the scale, ``d_odometry = s (d_gyro - b dt)``, which the drive separates where it
-      also goes straight or turns both ways (or stands still).
+      also goes straight or turns both ways (or stands still). The fit inherits the gyro's own
+      scale error: a gyro reading ``(1 + e) w`` gives ``s / (1 + e)``.
     - ``reference="truth"``: the log's true heading (a simulator's log).
 
-    On level ground the gyro's z rate is the heading's rate; over slopes it is not, and the fit
-    would take the difference for the track. The drive must turn by at least 30° in all.
+    A good drive: level ground (the gyro's z rate is the heading's rate only there; the
+    inclinometer's roll and pitch are checked), turns both ways at the radii the rover will drive
+    (the scrub grows as the radius shrinks), at least 30° of turning in all and at least 10
+    windows. The heading taken from the steered wheels (``heading_from_steering``, and the steps
+    that the slip check hands to them) is not scaled by the track, so it cannot be calibrated here.
 
     Args:
         log: a drive with the odometry's streams and ``imu`` (or ``truth``).
         method: the odometry, ``"3d"`` or ``"standard"``.
         reference: ``"imu"`` or ``"truth"``.
         window_s: the windows' length, s.
-        settings: other settings of :func:`run_with_contacts` (not ``track_scale``).
+        settings: other settings of :func:`run_with_contacts` (not ``track_scale`` or
+            ``heading_from_steering``).
 
     Raises:
-        InputError: a missing stream, a bad argument, a drive that turns too little, or one whose
-            turns cannot be told from the gyro's bias (one constant turn with no straight, still or
+        InputError: a missing stream, a bad argument or setting, a drive that is too short, turns too
+            little, turns more than a quarter turn within a window, is not level, or whose turns
+            cannot be told from the gyro's bias (one constant turn with no straight, still or
             opposite stretch).
     """
     if not isinstance(log, SensorLog):
@@ -256,14 +276,21 @@ def calibrate_track_scale(
     if reference not in ("imu", "truth"):
         raise InputError(f"reference: expected 'imu' or 'truth', got {reference!r}")
     if not (
-        isinstance(window_s, (int, float))
+        isinstance(window_s, (int, float, np.integer, np.floating))
         and not isinstance(window_s, bool)
-        and math.isfinite(window_s)
+        and math.isfinite(float(window_s))
         and window_s > 0
     ):
         raise InputError(f"window_s: expected a duration > 0 s, got {window_s!r}")
-    if "track_scale" in settings:
-        raise InputError("track_scale: calibrate_track_scale fits it; do not pass one")
+    known = set(inspect.signature(run_with_contacts).parameters) - {"log", "method"}
+    for key in settings:
+        if key in ("track_scale", "heading_from_steering"):
+            raise InputError(
+                f"{key}: calibrate_track_scale fits track_scale to the bogies' (or the wheels') left/right "
+                "difference; do not pass track_scale or heading_from_steering"
+            )
+        if key not in known:
+            raise InputError(f"{key}: not a setting of solero.odometry.run (settings: {sorted(known)})")
     odo = run(log, method, **settings)  # type: ignore[arg-type]
     t0, t1 = float(odo.t[0]), float(odo.t[-1])
     if reference == "truth":
@@ -276,39 +303,56 @@ def calibrate_track_scale(
         imu = log.imu
         t0, t1 = max(t0, float(imu.t[0])), min(t1, float(imu.t[-1]))
     edges = np.arange(t0, t1 + 1e-9, float(window_s))
-    if len(edges) < 3:
-        raise InputError(f"log: {t1 - t0:.1f} s of common data is too short for windows of {window_s:g} s")
-    yaw_odo = np.unwrap(_core.euler_zyx_from_quat(np.ascontiguousarray(odo.interpolate(edges).quaternions))[:, 2])
-    d_odo = np.diff(yaw_odo)
+    if len(edges) - 1 < MIN_CALIBRATION_WINDOWS:
+        raise InputError(
+            f"window_s: {t1 - t0:.1f} s of common data makes {max(len(edges) - 1, 0)} windows of {float(window_s):g} s; "
+            f"a calibration needs at least {MIN_CALIBRATION_WINDOWS}"
+        )
+    tilt = float(np.sqrt(np.mean(np.asarray(log.inclinometer.roll) ** 2 + np.asarray(log.inclinometer.pitch) ** 2)))
+    if tilt > MAX_CALIBRATION_TILT_RAD:
+        raise InputError(
+            f"log: the drive is tilted {math.degrees(tilt):.1f}° RMS (roll and pitch); calibrate on level ground "
+            f"(at most {math.degrees(MAX_CALIBRATION_TILT_RAD):.0f}°), where the gyro's z rate is the heading's"
+        )
+    # headings unwrapped at their own rates, then read at the window edges
+    d_odo = np.diff(np.interp(edges, odo.t, _unwrapped_yaw(odo)))
     dt = np.diff(edges)
     if reference == "truth":
-        q = np.ascontiguousarray(log.truth.interpolate(edges).quaternions)
-        d_ref = np.diff(np.unwrap(_core.euler_zyx_from_quat(q)[:, 2]))
+        d_ref = np.diff(np.interp(edges, log.truth.t, _unwrapped_yaw(log.truth)))
         design = d_ref[:, None]
     else:
         gyro = float_array(imu.gyro, "log.imu.gyro", (len(imu.t), 3))
-        if "body_from_imu" in log.meta:
-            pose = float_array(log.meta["body_from_imu"], "log.meta['body_from_imu']", (7,))
-            rot = _core.quat_to_rotation_matrix(np.ascontiguousarray(pose[None, 3:]))[0]
-            gyro = gyro @ rot.T
+        mounting = body_from_imu(log.meta)
+        if mounting is not None:
+            rot = _core.quat_to_rotation_matrix(np.ascontiguousarray(mounting[None, 3:]))[0]
+            gyro = gyro @ rot.T  # each row R_body_from_imu w_imu
         # the z rate integrated (trapezoid) to each window edge
         wz = gyro[:, 2]
         cum = np.concatenate([[0.0], np.cumsum(0.5 * (wz[1:] + wz[:-1]) * np.diff(imu.t))])
         d_ref = np.diff(np.interp(edges, imu.t, cum))
         design = np.column_stack([d_ref, -dt])
-    turned = float(np.sum(np.abs(d_ref)))
-    if turned < MIN_CALIBRATION_TURN_RAD:
+    largest = float(np.max(np.abs(np.concatenate([d_odo, d_ref]))))
+    if largest > MAX_WINDOW_TURN_RAD:
         raise InputError(
-            f"log: the drive turns {math.degrees(turned):.0f}° in all; a calibration needs at least "
-            f"{math.degrees(MIN_CALIBRATION_TURN_RAD):.0f}°"
+            f"window_s: a window of {float(window_s):g} s turns {math.degrees(largest):.0f}°; use windows that turn "
+            f"less than {math.degrees(MAX_WINDOW_TURN_RAD):.0f}°"
         )
+
+    def enough_turning(turned: float) -> None:
+        if turned < MIN_CALIBRATION_TURN_RAD:
+            raise InputError(
+                f"log: the drive turns {math.degrees(turned):.0f}° in all; a calibration needs at least "
+                f"{math.degrees(MIN_CALIBRATION_TURN_RAD):.0f}°"
+            )
+
+    enough_turning(float(np.sum(np.abs(d_odo))))  # the odometry's own turning, free of the gyro's bias
     if design.shape[1] == 2:
         # the scale and the bias are told apart only by windows whose turn is not proportional to
         # their length: a constant turn leaves the two columns parallel
         sv = np.linalg.svd(design / np.linalg.norm(design, axis=0), compute_uv=False)
-        if sv[-1] < 0.05 * sv[0]:
+        if sv[-1] < 0.2 * sv[0]:
             raise InputError(
-                "log: the drive's turns cannot be told from the gyro's bias (one constant turn); "
+                "log: the drive's turns cannot be told from the gyro's bias (mostly one constant turn); "
                 "drive straight, stand still or turn both ways as well"
             )
     coef, *_ = np.linalg.lstsq(design, d_odo, rcond=None)
@@ -318,6 +362,8 @@ def calibrate_track_scale(
             f"log: the fitted track scale {scale:g} is not a ratio > 0 (does the odometry turn with the reference?)"
         )
     bias = float(coef[1] / scale) if design.shape[1] == 2 else 0.0
+    turned = float(np.sum(np.abs(d_ref - bias * dt)))  # the reference's, its bias removed
+    enough_turning(turned)
     residual = d_odo - design @ coef
     return TrackCalibration(scale, bias, turned, len(d_odo), float(np.sqrt(np.mean(residual**2))))
 

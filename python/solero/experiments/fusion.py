@@ -28,11 +28,33 @@ from .. import evaluate, fusion, odometry, vision
 from ..reference import filterpy_ekf
 from ..sim import Rover, Terrain
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
-from .odometry import FULL_3D_WAYPOINTS, RUN_OUT_M
+from .odometry import FULL_3D_WAYPOINTS, RANDOM_GROUND_WAYPOINTS, RUN_OUT_M, SHARP_EDGE_RUNS
 from .parallel import log_from_parts, log_parts, parallel_map
 
 FUSED = ("imu", "inclinometer", "odometry")
 PAPER_FINAL_PCT = 0.4
+
+
+#: Block heights of :func:`imu_odometry_comparison_runs`, m (the sharp-edge experiment's).
+COMPARISON_HEIGHTS = (0.02, 0.035, 0.05, 0.116, 0.13)
+
+
+def imu_odometry_comparison_runs() -> dict[str, tuple]:
+    """The runs on which issue #15 compares 3D-Odometry + IMU with 3D-Odometry alone at the goal:
+    every sharp-edge run of the experiments (5 heights x 3 sensor seeds), the full-3D run and five
+    seeded random heightfields. Name -> (terrain, sensor-noise seed, waypoints, ``drive`` options);
+    each is driven at 0.1 m/s with the experiments' run-out (``tests/test_fusion_sim.py``,
+    ``benches/fusion_seed_spread.py --test-runs``)."""
+    runs: dict[str, tuple] = {}
+    for h in COMPARISON_HEIGHTS:
+        for seed in range(SHARP_EDGE_RUNS):
+            block = Terrain.steps([h], [0.6], lengths=0.5)
+            runs[f"block {100 * h:.1f} cm, seed {seed}"] = (block, seed, [(1.8, 0.0)], {"timeout": 80})
+    hills = Terrain.hills(seed=4, amplitude=0.05, wavelength=0.8, size=6.0)
+    runs["full 3D"] = (hills, 0, FULL_3D_WAYPOINTS, {"timeout": 90})
+    for k in range(5):
+        runs[f"random {k}"] = (Terrain.random(k), k, RANDOM_GROUND_WAYPOINTS, {})
+    return runs
 
 
 def _within(traj, truth):

@@ -244,7 +244,7 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
         f"The claim is the one run, as the paper's, with the paper's kinematics (the geometric track); the other hills (seeds "
         f"{ctx.seed + 5}-{ctx.seed + 4 + FULL_3D_OTHER_TERRAINS}, same path) are reported beside it, and 3D-Odometry with the "
         f"effective track fitted to a calibration drive on flat ground (two 25 s turns of 1 m radius, left and right, against the "
-        f"rover's gyro: odometry.calibrate_track_scale; its z-gyro bias fitted {calibration.gyro_bias:.2e} rad/s).",
+        f"rover's gyro: odometry.calibrate_track_scale; its z-gyro bias fitted {calibration.gyro_bias_rad_s:.2e} rad/s).",
     )
     metrics = {
         "methods": res,
@@ -252,7 +252,7 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
         "other_terrains": {"runs": others, "summary": summary, "calibrated_runs": others_cal},
         "track_calibration": {
             "track_scale": scale,
-            "gyro_bias": calibration.gyro_bias,
+            "gyro_bias_rad_s": calibration.gyro_bias_rad_s,
             "turned_rad": calibration.turned_rad,
             "residual_rad": calibration.residual_rad,
         },
@@ -365,7 +365,7 @@ def random_ground_run(seed: int, track_scale: float | None = None) -> dict:
         row[name] = {
             "z_rms_m": float(np.sqrt(np.mean(e[:, 2] ** 2))),
             **{k: float(g[k]) for k in ("x", "y", "z", "yaw", "path_length")},
-            "yaw_pct": float(g["yaw_pct"]) if g["yaw_pct"] is not None else float("inf"),
+            "yaw_pct": float(g["yaw_pct"]) if g["yaw_pct"] is not None else None,
         }
     report = contact_report(log)
     row["six_wheels"] = report.six_wheels
@@ -385,7 +385,11 @@ def run_random_ground(ctx: Context) -> ExperimentResult:
     worst = {a: max(r["3d"][a] for r in done) for a in ("x", "y", "z", "yaw")} if done else {}
 
     def within_paper(r: dict) -> bool:  # the paper's own errors (not twice), heading included
-        return all(r[a] <= PAPER_FULL_3D[a] for a in ("x", "y", "z")) and r["yaw_pct"] <= PAPER_FULL_3D["yaw"]
+        return (
+            all(r[a] <= PAPER_FULL_3D[a] for a in ("x", "y", "z"))
+            and r["yaw_pct"] is not None
+            and r["yaw_pct"] <= PAPER_FULL_3D["yaw"]
+        )
 
     paper = {m: sum(within_paper(r[m]) for r in done) for m in ("3d", "3d_calibrated")}
     median_yaw = {

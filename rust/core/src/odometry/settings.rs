@@ -72,7 +72,9 @@ pub struct OdometrySettings {
     /// pass through the turn's centre) roll a larger left/right difference than the turn needs,
     /// as a skid-steered vehicle's do: the effective track is wider than the wheels' spacing
     /// (Borenstein and Feng's UMBmark calibrates it; `solero.odometry.calibrate_track_scale`
-    /// fits it to a calibration drive). 1: the geometry's track, the paper's kinematics.
+    /// fits it to a calibration drive). 1: the geometry's track, the paper's kinematics. A heading
+    /// change taken from the steered wheels (`heading_from_steering`, or a step the slip check hands
+    /// to them) is not scaled.
     pub track_scale: f64,
 }
 
