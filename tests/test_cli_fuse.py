@@ -128,6 +128,16 @@ def test_bad_input_is_one_line(bag, tmp_path, capsys):
         "needs a 'gnss' stream",
     )
     fails(capsys, ["fuse", str(bag), "--out", "x.bag", "--out-format", "tum"], "ends in .bag but --out-format is tum")
+    for bad in ("0", "-1", "nan", "inf"):
+        fails(capsys, ["fuse", str(bag), "--track-scale", bad, "--out", "x.tum"], "--track-scale: expected a ratio > 0")
+    fails(
+        capsys, ["fuse", str(bag), "--track-scale", "1.05", "--out", "x.tum"], "--track-scale: applies to the odometry"
+    )
+    fails(
+        capsys,
+        ["fuse", str(bag), "--sensors", "imu,odometry", "--track-scale", "1.05", "--out", str(tmp_path / "o.tum")],
+        "odometry needs a 'encoders' stream",
+    )
     foreign = tmp_path / "junk.bag"
     foreign.write_text("junk")
     fails(capsys, ["fuse", str(foreign), "--out", "x.tum"], "junk.bag: not a readable ROS bag")
@@ -157,3 +167,24 @@ def test_fuse_help_names_the_inputs(capsys):
     assert e.value.code == 0
     text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
     assert "LOG_OR_BAG" in text and "--topics" in text and "imu, inclinometer, odometry, gnss" in text
+
+
+def test_fuse_a_rover_log_with_the_calibrated_track(tmp_path, capsys):
+    """A simulator drive saved as .npz, fused with odometry: ``--track-scale`` hands the filter
+    3D-Odometry with that effective track (the same as ``fusion.run(..., odometry=odometry.run(log,
+    "3d", track_scale=...))``), and it changes the fused heading."""
+    from solero import fusion, odometry
+    from solero.sim import Rover, Terrain
+
+    log = Rover(Terrain.flat(), seed=1).run(12.0, lambda t: (0.1, 0.0 if t < 4 else 1.0))
+    npz = tmp_path / "drive.npz"
+    log.save(npz)
+    outs = {}
+    for scale in ("1.0", "1.05"):
+        outs[scale] = tmp_path / f"fused_{scale}.tum"
+        argv = ["fuse", str(npz), "--sensors", "imu,inclinometer,odometry", "--track-scale", scale]
+        assert main([*argv, "--out", str(outs[scale]), "--no-progress"]) == 0
+    a, b = (Trajectory.from_tum(outs[k]) for k in ("1.0", "1.05"))
+    direct = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odometry.run(log, "3d", track_scale=1.05))
+    assert np.allclose(b.positions, direct.trajectory.positions, atol=1e-9)
+    assert not np.allclose(a.quaternions, b.quaternions, atol=1e-6)

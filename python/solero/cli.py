@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import __version__, fusion
+from . import __version__, fusion, odometry
 from ._validate import output_dir
 from .compare import DEFAULT_IGNORE, compare_reports
 from .errors import InputError, SoleroError
@@ -107,6 +108,14 @@ def _parser() -> argparse.ArgumentParser:
         help="bags: drop (and count) or refuse messages whose time does not increase (default: %(default)s)",
     )
     f.add_argument("--relative-time", action="store_true", help="write times relative to the log's first sample")
+    f.add_argument(
+        "--track-scale",
+        type=float,
+        default=1.0,
+        metavar="RATIO",
+        help="odometry: the effective track over the geometric one, from solero.odometry.calibrate_track_scale "
+        "(default: %(default)s, the geometry's)",
+    )
     f.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -115,15 +124,22 @@ def _parser() -> argparse.ArgumentParser:
 FUSE_SENSORS = ("imu", "inclinometer", "odometry", "gnss")
 
 
-def fusion_arguments(log: object, sensors: Sequence[str]) -> tuple[tuple[str, ...], dict]:
+def fusion_arguments(log: object, sensors: Sequence[str], *, track_scale: float = 1.0) -> tuple[tuple[str, ...], dict]:
     """``solero fuse``'s sensor names as :func:`solero.fusion.run`'s ``sensors`` and keyword arguments.
 
     The one place that knows how a command-line sensor reaches the filter: every name is one of
     :data:`solero.fusion.SENSORS` (``gnss`` reads the log's ``gnss`` stream through
-    :func:`solero.io.gnss_fixes`); no extra keyword arguments are needed today.
+    :func:`solero.io.gnss_fixes`); ``odometry`` is 3D-Odometry over the log, with the effective
+    track ``track_scale`` where it is not 1 (``odometry=``; at 1 the filter runs it itself).
     """
-    del log  # the filter reads what it needs from the log itself
-    return tuple(sensors), {}
+    if track_scale == 1.0 or "odometry" not in sensors:
+        return tuple(sensors), {}
+    if not isinstance(log, SensorLog):
+        raise InputError(f"log: expected a solero.SensorLog, got {type(log).__name__}")
+    for stream in ("encoders", "joints", "inclinometer"):
+        if stream not in log:
+            raise InputError(f"--sensors: odometry needs a {stream!r} stream; the log has {list(log.streams)}")
+    return tuple(sensors), {"odometry": odometry.run(log, "3d", track_scale=track_scale)}
 
 
 def _pairs(text: str | None, option: str) -> dict[str, str]:
@@ -145,6 +161,10 @@ def _fuse(args: argparse.Namespace) -> int:
     sensors = tuple(s.strip() for s in args.sensors.split(",") if s.strip())
     if not sensors or any(s not in FUSE_SENSORS for s in sensors) or len(set(sensors)) != len(sensors):
         raise InputError(f"--sensors: expected distinct names from {', '.join(FUSE_SENSORS)}, got {args.sensors!r}")
+    if not (math.isfinite(args.track_scale) and args.track_scale > 0):
+        raise InputError(f"--track-scale: expected a ratio > 0, got {args.track_scale!r}")
+    if args.track_scale != 1.0 and "odometry" not in sensors:
+        raise InputError("--track-scale: applies to the odometry; add odometry to --sensors")
     out = Path(args.out)
     fmt = args.out_format
     if fmt == "auto":
@@ -174,7 +194,7 @@ def _fuse(args: argparse.Namespace) -> int:
             disorder=args.disorder,
             progress=not args.no_progress,
         )
-    fusion_sensors, kwargs = fusion_arguments(log, sensors)
+    fusion_sensors, kwargs = fusion_arguments(log, sensors, track_scale=args.track_scale)
     result = fusion.run(log, sensors=fusion_sensors, **kwargs)
     traj = result.trajectory
     origin_ns = 0 if args.relative_time else int(log.meta.get("rosbag", {}).get("time_origin_ns", 0))
