@@ -185,6 +185,31 @@ def test_traction_climbing_is_judged_on_monotone_ladders(tmp_path):
     assert claim.holds is False
 
 
+def test_with_true_contact_angles_predictive_control_climbs_the_low_blocks_at_mu_0_6():
+    """The diagnostic beside S4.climbing: at μ 0.6 the predictive controller fed the simulator's true
+    contact angles climbs the 6 and 10 cm blocks (measured 6-10 cm, as the reactive controller), so
+    the physics and the optimiser allow it; fed 3D-Odometry's, it stalls at the first face (the next
+    test)."""
+    from solero.experiments.traction import drive_cell
+
+    for h in (6, 10):
+        cell = drive_cell(f"step{h}", 0.6, "predictive_oracle", 0, 2.0)
+        assert cell["outcome"] == "reached" and cell["final_x"] > 1.5, (h, cell["outcome"], cell["final_x"])
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue #16 (contact angles): at μ 0.6 the predictive controller with 3D-Odometry's contact angles stalls at "
+    "the 6 cm block's face (x 0.47 m; 8-20 cm time out at 0.55 m) where it climbs with the true ones: the front wheel "
+    "pressed on the face does not move, and the kinematic estimate keeps the ground's angle before it",
+)
+def test_predictive_control_climbs_the_6_cm_block_at_mu_0_6_with_odometrys_contact_angles():
+    from solero.experiments.traction import drive_cell
+
+    cell = drive_cell("step6", 0.6, "predictive", 0, 2.0)
+    assert cell["outcome"] == "reached" and cell["final_x"] > 1.5, (cell["outcome"], cell["final_x"])
+
+
 def test_the_timing_claim_rests_on_a_completed_drive(tmp_path):
     from solero.experiments.traction import run_timing
 

@@ -465,6 +465,9 @@ def run_slip(ctx: Context) -> ExperimentResult:
 CLIMB_HEIGHTS_CM = (6, 8, 10, 12, 14, 16, 18, 20)
 CLIMB_FRICTIONS = (0.8, 0.6)
 CLIMB_CONTROLLERS = ("predictive", "reactive")
+#: Beside the judged ladders, a diagnostic one: the predictive controller with the simulator's true
+#: contact angles, which shows what 3D-Odometry's estimates cost it (not part of the verdict).
+CLIMB_DIAGNOSTIC = "predictive_oracle"
 
 
 def run_climbing(ctx: Context) -> ExperimentResult:
@@ -473,15 +476,14 @@ def run_climbing(ctx: Context) -> ExperimentResult:
     climbing, and is reported as such)."""
     heights = (8, 12) if ctx.quick else CLIMB_HEIGHTS_CM
     frictions = (0.8,) if ctx.quick else CLIMB_FRICTIONS
-    runs = [
-        (f"step{h}", friction, c, ctx.seed, 2.0) for friction in frictions for h in heights for c in CLIMB_CONTROLLERS
-    ]
+    controllers = (*CLIMB_CONTROLLERS, CLIMB_DIAGNOSTIC)
+    runs = [(f"step{h}", friction, c, ctx.seed, 2.0) for friction in frictions for h in heights for c in controllers]
     cells = iter(parallel_map(drive_cell, runs, ctx.workers))
     rows = []
     for friction in frictions:
         for h in heights:
             row = {"height_cm": h, "friction": friction}
-            for c in CLIMB_CONTROLLERS:
+            for c in controllers:
                 cell = next(cells)
                 if not cell["sound"] and cell["outcome"] != "tipped_over":
                     raise UnsoundRunError(f"traction_climbing: {c} at {h} cm, mu {friction}: ended {cell['outcome']!r}")
@@ -496,7 +498,7 @@ def run_climbing(ctx: Context) -> ExperimentResult:
     for friction in frictions:
         ladder = [r for r in rows if r["friction"] == friction]
         summary[friction] = {}
-        for c in CLIMB_CONTROLLERS:
+        for c in controllers:
             climbed = [r[c]["climbed"] for r in ladder]
             best = 0
             for r, ok in zip(ladder, climbed, strict=True):
@@ -505,7 +507,7 @@ def run_climbing(ctx: Context) -> ExperimentResult:
                 best = r["height_cm"]
             summary[friction][c] = {"highest_cm": best, "monotone": monotone_climbing(climbed)}
     # a friction's ladders are judged only when both are monotone in height
-    judged = [f for f, s in summary.items() if all(v["monotone"] for v in s.values())]
+    judged = [f for f, s in summary.items() if all(s[c]["monotone"] for c in CLIMB_CONTROLLERS)]
     monotone = len(judged) == len(summary)
     better = [f for f in judged if summary[f]["predictive"]["highest_cm"] > summary[f]["reactive"]["highest_cm"]]
     worse = [f for f in judged if summary[f]["predictive"]["highest_cm"] < summary[f]["reactive"]["highest_cm"]]
@@ -524,15 +526,26 @@ def run_climbing(ctx: Context) -> ExperimentResult:
         )
         for f in frictions
     )
+    oracle = "; ".join(
+        f"μ {f:g} "
+        + ", ".join(
+            f"{r['height_cm']} cm {'Y' if r[CLIMB_DIAGNOSTIC]['climbed'] else 'n'}" for r in rows if r["friction"] == f
+        )
+        for f in frictions
+    )
     claim = ClaimResult(
         "S4.climbing",
         f"{text}; judged at μ {judged or 'none'}: predictive higher at {better or 'none'}, reactive higher at "
-        f"{worse or 'none'}; climbed (predictive/reactive): {ladders}; every ladder monotone in height: {monotone}",
+        f"{worse or 'none'}; climbed (predictive/reactive): {ladders}; every ladder monotone in height: {monotone}. "
+        f"Diagnostic, not judged: predictive control with the simulator's true contact angles instead of "
+        f"3D-Odometry's climbed {oracle}",
         (bool(better) and not worse) if judged else None,
         f"Terrain.steps([h], [0.8], lengths=0.6) (a block: up and down again), heights {list(heights)} cm at "
         f"μ {list(frictions)}, 2 m at 0.1 m/s; climbed = the run reached x = 2 m. Holds when predictive control "
         "climbs higher than reactive at some friction and lower at none, over the frictions where both ladders are "
-        "monotone in height (the others are reported, not judged).",
+        "monotone in height (the others are reported, not judged). The diagnostic ladder (predictive_oracle) shows "
+        "what the contact angles cost: a front wheel stalled against a face does not move, so 3D-Odometry's "
+        "kinematics cannot see the face's angle.",
     )
     return ExperimentResult({"steps": rows, "summary": {str(k): v for k, v in summary.items()}}, [claim], [])
 
