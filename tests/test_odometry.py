@@ -347,7 +347,7 @@ def contact_angles(tmp_path_factory):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue #16's Must: contact angles within 5° RMS on the block and the hills; measured 12.7-22.2° "
+    reason="issue #16's Must: contact angles within 5° RMS on the block and the hills; measured 12.7-20.5° "
     "(block) and 2.8-18.3° (hills) per wheel, their medians 0.4-3°: the top tenth of the samples carries "
     "80-96 % of the squared error (a wheel stalled against a face, a landing after a drop, slip), and exact "
     "sensors leave it as large (the next test)",
@@ -359,7 +359,7 @@ def test_contact_angles_are_within_5_degrees_rms_on_the_block_and_the_hills(cont
 
 def test_contact_angle_errors_are_the_kinematics_not_the_sensors(contact_angles):
     """The premise of the xfail above: with exact sensors the contact angles are about as wrong
-    (measured: the mean over the wheels 16.8° against 17.1° on the block, 9.6° against 10.6° on the
+    (measured: the mean over the wheels 16.1° against 16.3° on the block, 9.4° against 10.5° on the
     hills), so it is 3D-Odometry's no-slip kinematics at faces, landings and slip, not noise, that
     the 5° would have to overcome."""
     for terrain, noisy in contact_angles["rms_deg"].items():

@@ -397,3 +397,32 @@ fn the_effective_track_divides_the_heading_change() {
         assert!(s.validate().is_err(), "track_scale {bad} accepted");
     }
 }
+
+#[test]
+fn a_step_the_slip_check_flags_keeps_the_rear_wheels_contact_angle() {
+    // The stall of the test above, with the body pitching by a few milliradians as a stalled rover
+    // does: every step is flagged, so the rear wheel's angle is never re-estimated from the scaled
+    // motion, and stays at the level ground's 0.
+    let g = shrimp();
+    let r = g.wheel_radius_m;
+    let readings: Vec<Reading> = (0..100)
+        .map(|k| {
+            let pitch = 3e-3 * (0.7 * k as f64).sin();
+            let mut reading = reading(k as f64 * 0.02, 0.0, [-pitch; 2], pitch);
+            let k = k as f64;
+            reading.wheel_angle = [1e-3, 6e-3, 5e-3, 6e-3, 5e-3, 1e-3].map(|d| k * d / r);
+            reading
+        })
+        .collect();
+    let steps = run(&g, OdometrySettings::default(), Pose::identity(), &readings).unwrap();
+    assert!(steps.iter().all(|s| !s.contact_updated[5]));
+    let rear = steps.last().unwrap().contact_angle[5];
+    assert!(rear.abs() < 1e-12, "rear wheel {rear}");
+    // without the slip check the same readings do re-estimate it
+    let s = OdometrySettings {
+        bogie_slip_ratio: 0.0,
+        ..Default::default()
+    };
+    let unchecked = run(&g, s, Pose::identity(), &readings).unwrap();
+    assert!(unchecked.iter().any(|s| s.contact_updated[5]));
+}

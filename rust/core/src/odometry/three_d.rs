@@ -130,9 +130,13 @@ impl Odometry {
                 updated[0] = true;
             }
         }
-        let w_rear = g.wheel_positions[5];
-        let motion = o_motion + (rot - Matrix3::identity()) * w_rear;
-        if let Some(angle) = motion_elevation(&motion, min_motion) {
+        // The rear wheel, fixed to the body, moves only as the body does: where the slip check has
+        // found the bogie wheels spinning, the step's motion is the rolling scaled, not the rear
+        // wheel's path, and its angle is kept (a stall against a face read 30-84° under a rear
+        // wheel on flat ground, and the optimiser braked the bogie wheels at their torque cap). The
+        // front wheel's motion carries the fork's measured articulation and is still taken.
+        let motion = o_motion + (rot - Matrix3::identity()) * g.wheel_positions[5];
+        if let (false, Some(angle)) = (bogies_slip, motion_elevation(&motion, min_motion)) {
             self.contact_angle[5] = angle;
             updated[5] = true;
         }
