@@ -200,8 +200,8 @@ def test_with_true_contact_angles_predictive_control_climbs_the_low_blocks_at_mu
 @pytest.mark.xfail(
     strict=True,
     reason="issue #16 (contact angles): at μ 0.6 the predictive controller with 3D-Odometry's contact angles stalls "
-    "on the 6 cm block (at x 0.95 m, the rear wheel at the face; 8 cm at 0.65 m; 10-20 cm time out at 0.55 m, the "
-    "front wheel at the face) where it climbs with the true ones: a wheel pressed on a face does not move, so the "
+    "on the 6 cm block (at x 0.65 m; 8-20 cm time out at 0.55 m, the front wheel at the face) where it climbs with "
+    "the true ones: a wheel pressed on a face does not move, so the "
     "kinematics cannot see the face's angle, and the spinning wheels' kinematics give the others wrong ones",
 )
 def test_predictive_control_climbs_the_6_cm_block_at_mu_0_6_with_odometrys_contact_angles():

@@ -359,7 +359,7 @@ def test_contact_angles_are_within_5_degrees_rms_on_the_block_and_the_hills(cont
 
 def test_contact_angle_errors_are_the_kinematics_not_the_sensors(contact_angles):
     """The premise of the xfail above: with exact sensors the contact angles are about as wrong
-    (measured: the mean over the wheels 16.1° against 16.3° on the block, 9.4° against 10.5° on the
+    (measured: the mean over the wheels 15.5° against 15.9° on the block, 8.3° against 9.2° on the
     hills), so it is 3D-Odometry's no-slip kinematics at faces, landings and slip, not noise, that
     the 5° would have to overcome."""
     for terrain, noisy in contact_angles["rms_deg"].items():

@@ -10,6 +10,7 @@
 //! standard method uses the encoders alone, as a planar odometry does.
 
 use super::ground::Ground;
+use super::rear_track::RearTrack;
 use super::OdometryError;
 use crate::geometry::{quat_from_euler_zyx, wrap_angle};
 use crate::rover::{RoverGeometry, N_WHEELS};
@@ -81,11 +82,15 @@ pub struct Odometry {
     pub(super) contact_angle: [f64; N_WHEELS],
     /// The ground under the bogies (3D-Odometry).
     pub(super) ground: Ground,
+    /// The ground the rear bogie wheels met, for the rear wheel (3D-Odometry).
+    pub(super) rear_track: RearTrack,
     cycles: usize,
     // Derived geometry.
     pub(super) link_length: [f64; 2],
     pub(super) mid_from_o: [Vector3<f64>; 2],
     pub(super) track: f64,
+    /// How far the rear wheel is behind the rear bogie wheels along body x, m.
+    pub(super) rear_offset: f64,
 }
 
 /// `x`, or `floor` with the sign of `x` where `|x| < floor`.
@@ -118,6 +123,7 @@ impl Odometry {
         let link_length = [(w[1] - w[3]).norm(), (w[2] - w[4]).norm()];
         let mid_from_o = [(w[1] + w[3]) * 0.5, (w[2] + w[4]) * 0.5];
         let track = geometry.track_m();
+        let rear_offset = 0.5 * (w[3].x + w[4].x) - w[5].x;
         let yaw = crate::geometry::euler_zyx_from_quat(&initial_pose.rotation).z;
         Ok(Odometry {
             geometry,
@@ -130,10 +136,12 @@ impl Odometry {
             output_yaw: yaw,
             contact_angle: [0.0; N_WHEELS],
             ground: Ground::new(),
+            rear_track: RearTrack::default(),
             cycles: 0,
             link_length,
             mid_from_o,
             track,
+            rear_offset,
         })
     }
 
@@ -236,6 +244,7 @@ impl Odometry {
             self.last = Some(*r);
             if self.settings.method == Method::ThreeD {
                 self.ground.commit(&self.link_length);
+                self.rear_track.commit(3.0 * self.rear_offset);
             }
         } else {
             self.contact_angle = saved_contacts;

@@ -5,6 +5,7 @@
 //! - [`fork`]: the front fork's four-bar, for the front wheel's motion.
 //! - [`ground`]: 3D-Odometry's estimate of the ground under each bogie's wheels.
 //! - [`three_d`]: one step of 3D-Odometry (the bogies' motions, the slip check, contact angles).
+//! - `rear_track`: the ground under the rear wheel, from the track its bogie wheels left.
 //! - [`standard`]: one step of the standard method (planar odometry).
 //! - [`integrate`]: the two odometries, cycle by cycle ([`Odometry`]) or over a whole log.
 
@@ -12,6 +13,7 @@ pub mod bogie;
 pub mod fork;
 pub mod ground;
 pub mod integrate;
+mod rear_track;
 pub mod settings;
 pub mod standard;
 pub mod three_d;

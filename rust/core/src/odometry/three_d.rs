@@ -17,6 +17,12 @@ use nalgebra::{Matrix3, Vector3};
 
 /// The slip check's allowance on top of `bogie_slip_ratio`, m per step.
 const BOGIE_EXCESS_FLOOR_M: f64 = 5e-4;
+/// The fraction of its rolling that the rear wheel's centre must move for its motion to be taken
+/// as its path (its contact angle); below it the track's ground is taken. On the contact-angle
+/// experiment's runs 0.9 gave 15.4 and 7.8° RMS under the rear wheel (block, hills), the track
+/// alone 13.4 and 5.5° but a stall at the 6 cm block's face at μ 0.8 (the track's angle there is
+/// the bogies' capped one), 0.7 gave 15.1 and 9.7°.
+const REAR_ROLLING_FRACTION: f64 = 0.9;
 
 impl Odometry {
     /// The step from `prev` to `r` with rolling distances `d` (encoder + pitch change): the mean
@@ -130,13 +136,28 @@ impl Odometry {
                 updated[0] = true;
             }
         }
-        // The rear wheel, fixed to the body, moves only as the body does: where the slip check has
-        // found the bogie wheels spinning, the step's motion is the rolling scaled, not the rear
-        // wheel's path, and its angle is kept (a stall against a face read 30-84° under a rear
-        // wheel on flat ground, and the optimiser braked the bogie wheels at their torque cap). The
-        // front wheel's motion carries the fork's measured articulation and is still taken.
+        // The rear wheel is fixed to the body: its motion is the body's, a measurement of its path
+        // where its centre moved about as far as its rim rolled (it rolled true) and the slip
+        // check found nothing. Elsewhere (the rover stalled, the bogie wheels spinning) its ground
+        // is the one the rear bogie wheels met an offset before (`super::rear_track`): a stall
+        // against a face read 30-84° under a rear wheel on flat ground from the motion, and the
+        // optimiser braked the bogie wheels at their torque cap. Before the track reaches that far
+        // back, the motion's angle is taken unless the step is flagged.
+        let rear_bogies = 0.5 * (self.ground.elevation[3] + self.ground.elevation[4]);
+        let behind = self.rear_track.step(mean.x, rear_bogies, self.rear_offset);
         let motion = o_motion + (rot - Matrix3::identity()) * g.wheel_positions[5];
-        if let (false, Some(angle)) = (bogies_slip, motion_elevation(&motion, min_motion)) {
+        let kinematic = if bogies_slip {
+            None
+        } else {
+            motion_elevation(&motion, min_motion)
+        };
+        let rolled_true = motion.x.hypot(motion.z) >= REAR_ROLLING_FRACTION * d[5].abs();
+        let rear = match (kinematic, behind) {
+            (Some(angle), _) if rolled_true => Some(angle),
+            (_, Some(world)) => Some(world + pitch_mid),
+            (angle, None) => angle,
+        };
+        if let Some(angle) = rear {
             self.contact_angle[5] = angle;
             updated[5] = true;
         }
