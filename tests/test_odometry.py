@@ -313,9 +313,9 @@ def test_3d_odometry_on_random_ground_beats_the_standard_z_profile_within_twice_
     # S-bend of 3 m). The paper's Fig. 4 numbers, twice each: εx 2.8 %, εy 4 %, εz 5.6 %.
     # With the effective track as the experiment calibrates it (flat ground, the gyro) the heading
     # at the goal, median over the seeds, is better than the geometric track's.
-    from solero.experiments.odometry import PAPER_FULL_3D, random_ground_run, track_calibration_log
+    from solero.experiments.odometry import PAPER_FULL_3D, random_ground_run, track_calibration
 
-    scale = solero.odometry.calibrate_track_scale(track_calibration_log(0)).track_scale
+    scale = track_calibration(0).track_scale
     rows = [random_ground_run(seed, scale) for seed in range(6)]
     for r in rows:
         print(

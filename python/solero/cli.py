@@ -134,12 +134,8 @@ def fusion_arguments(log: object, sensors: Sequence[str], *, track_scale: float 
     """
     if track_scale == 1.0 or "odometry" not in sensors:
         return tuple(sensors), {}
-    if not isinstance(log, SensorLog):
-        raise InputError(f"log: expected a solero.SensorLog, got {type(log).__name__}")
-    for stream in ("encoders", "joints", "inclinometer"):
-        if stream not in log:
-            raise InputError(f"--sensors: odometry needs a {stream!r} stream; the log has {list(log.streams)}")
-    return tuple(sensors), {"odometry": odometry.run(log, "3d", track_scale=track_scale)}
+    # odometry.run checks the log and names what it lacks
+    return tuple(sensors), {"odometry": odometry.run(log, "3d", track_scale=track_scale)}  # type: ignore[arg-type]
 
 
 def _pairs(text: str | None, option: str) -> dict[str, str]:

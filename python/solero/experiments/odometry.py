@@ -10,6 +10,7 @@ Sensor noise and encoder resolution are the simulator's defaults (``solero.sim.S
 
 from __future__ import annotations
 
+import functools
 import itertools
 
 import matplotlib
@@ -142,6 +143,13 @@ def track_calibration_log(seed: int):
     return require_sound(log, "the effective track's calibration drive")
 
 
+@functools.lru_cache(maxsize=4)
+def track_calibration(seed: int) -> odometry.TrackCalibration:
+    """The effective track fitted to :func:`track_calibration_log` against the rover's gyro (one
+    drive per seed and process: the full-3D and the random-ground experiments share it)."""
+    return odometry.calibrate_track_scale(track_calibration_log(seed), reference="imu")
+
+
 def _full_3d_run(
     terrain_seed: int, seed: int, track_scale: float
 ) -> tuple[object, dict[str, dict[str, float]], dict[str, object]]:
@@ -180,7 +188,7 @@ def run_full_3d(ctx: Context) -> ExperimentResult:
     terrain_seeds = [ctx.seed + 4] + [ctx.seed + 5 + k for k in range(0 if ctx.quick else FULL_3D_OTHER_TERRAINS)]
     # The effective track, calibrated as a field team would: a drive on flat ground against the
     # rover's own gyro (its four fixed bogie wheels scrub sideways in turns).
-    calibration = odometry.calibrate_track_scale(track_calibration_log(ctx.seed), reference="imu")
+    calibration = track_calibration(ctx.seed)
     scale = calibration.track_scale
     results = parallel_map(_full_3d_run, [(s, ctx.seed, scale) for s in terrain_seeds], ctx.workers)
     ((completed, truth), res, trajs), rest = results[0], results[1:]
@@ -377,7 +385,7 @@ def run_random_ground(ctx: Context) -> ExperimentResult:
     """3D-Odometry on ground no experiment was tuned on (issue #16): the random-heightfield family."""
     seeds = [ctx.seed + k for k in range(2 if ctx.quick else RANDOM_GROUND_SEEDS)]
     # the effective track from the full-3D experiment's calibration drive (flat ground, the gyro)
-    scale = odometry.calibrate_track_scale(track_calibration_log(ctx.seed), reference="imu").track_scale
+    scale = track_calibration(ctx.seed).track_scale
     rows = parallel_map(random_ground_run, [(s, scale) for s in seeds], ctx.workers)
     done = [r for r in rows if r["outcome"] == "reached"]
     z_better = [r["3d"]["z_rms_m"] < r["standard"]["z_rms_m"] for r in done]

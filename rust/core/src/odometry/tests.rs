@@ -156,21 +156,28 @@ fn pitching_on_a_side_slope_without_turning_changes_the_euler_heading_only_as_th
     }
 }
 
-#[test]
-fn spinning_bogie_wheels_are_read_through_the_front_and_rear_wheels() {
-    // A stall on a slope: the four bogie wheels spin (the left ones faster) while the front and
-    // rear wheels roll 1 mm per cycle. Without the check the odometry reads 5-6 mm per cycle
-    // and a turn; with it, the front and rear wheels' motion and no turn.
-    let g = shrimp();
+/// 100 cycles of a stall: the four bogie wheels spin (the left ones faster) while the front and
+/// rear wheels roll 1 mm per cycle; the body pitches by `pitch(k)` at cycle `k`, its bogie links
+/// level.
+fn spinning_stall(g: &RoverGeometry, pitch: impl Fn(f64) -> f64) -> Vec<Reading> {
     let r = g.wheel_radius_m;
-    let readings: Vec<Reading> = (0..100)
+    (0..100)
         .map(|k| {
-            let mut reading = reading(k as f64 * 0.02, 0.0, [0.0; 2], 0.0);
             let k = k as f64;
+            let p = pitch(k);
+            let mut reading = reading(k * 0.02, 0.0, [-p; 2], p);
             reading.wheel_angle = [1e-3, 6e-3, 5e-3, 6e-3, 5e-3, 1e-3].map(|d| k * d / r);
             reading
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn spinning_bogie_wheels_are_read_through_the_front_and_rear_wheels() {
+    // A stall on a slope: without the check the odometry reads 5-6 mm per cycle and a turn; with
+    // it, the front and rear wheels' motion and no turn.
+    let g = shrimp();
+    let readings = spinning_stall(&g, |_| 0.0);
     for (ratio, expect_x, expect_turn) in [(1.3, 0.099, false), (0.0, 0.54, true)] {
         let s = OdometrySettings {
             bogie_slip_ratio: ratio,
@@ -404,16 +411,7 @@ fn a_step_the_slip_check_flags_keeps_the_rear_wheels_contact_angle() {
     // does: every step is flagged, so the rear wheel's angle is never re-estimated from the scaled
     // motion, and stays at the level ground's 0.
     let g = shrimp();
-    let r = g.wheel_radius_m;
-    let readings: Vec<Reading> = (0..100)
-        .map(|k| {
-            let pitch = 3e-3 * (0.7 * k as f64).sin();
-            let mut reading = reading(k as f64 * 0.02, 0.0, [-pitch; 2], pitch);
-            let k = k as f64;
-            reading.wheel_angle = [1e-3, 6e-3, 5e-3, 6e-3, 5e-3, 1e-3].map(|d| k * d / r);
-            reading
-        })
-        .collect();
+    let readings = spinning_stall(&g, |k| 3e-3 * (0.7 * k).sin());
     let steps = run(&g, OdometrySettings::default(), Pose::identity(), &readings).unwrap();
     assert!(steps.iter().all(|s| !s.contact_updated[5]));
     let rear = steps.last().unwrap().contact_angle[5];
