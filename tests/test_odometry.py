@@ -10,6 +10,7 @@ import pytest
 import solero
 from solero import InputError, _core
 from solero import evaluate as ev
+from solero.experiments.odometry import WHEEL_NAMES
 from solero.sim import Rover, SensorNoise, Terrain, load_geometry
 
 
@@ -367,3 +368,16 @@ def test_contact_angle_errors_are_the_kinematics_not_the_sensors(contact_angles)
         ratio = np.mean(list(exact.values())) / np.mean(list(noisy.values()))
         print(f"{terrain}: exact / simulated sensors {ratio:.2f}")
         assert ratio > 0.8, (terrain, exact, noisy)
+
+
+def test_contact_angles_are_within_5_degrees_where_the_kinematics_holds_on_the_hills(contact_angles):
+    """Where 3D-Odometry's premises hold (six wheels loaded, none slipping over 5 %, the fork off
+    its stops) its contact angles meet the 5° over the hills (measured 2.2-4.6° per wheel, over
+    76 % of the run): the hills' excess is the stretch where the rover rests on its front and rear
+    wheels with the four bogie wheels in the air. Over the block the same mask leaves 5.0-9.2°
+    (the faces' transitions), which this test reports and does not bound."""
+    domain = contact_angles["rms_deg_where_the_kinematics_holds"]
+    print(domain)
+    hills = domain["hills"]
+    assert hills["share_of_the_run"] >= 0.7, hills
+    assert max(hills[w] for w in WHEEL_NAMES) <= 5.0, hills

@@ -291,12 +291,28 @@ def true_contact_angles(log) -> tuple[np.ndarray, np.ndarray]:
     return np.arctan2(-n_body[..., 0], n_body[..., 2]), w.in_contact & known & one_surface
 
 
+#: The largest slip of any wheel at which :func:`kinematics_holds` still counts a sample.
+KINEMATICS_SLIP = 0.05
+#: A wheel carries load above this normal force, N.
+LOADED_N = 0.5
+
+
+def kinematics_holds(log) -> np.ndarray:
+    """Where the premises of 3D-Odometry's kinematics hold in a simulator log ``(N,)``: all six
+    wheels on the ground (normal force above :data:`LOADED_N`) and none slipping by more than
+    :data:`KINEMATICS_SLIP` (the simulator's truth, not a sensor). Outside it a bogie whose wheels
+    hang in the air or spin moves as its rolling does not say, and the angles it gives are no
+    measurement."""
+    w = log.wheels
+    return (w.normal_force > LOADED_N).all(axis=1) & (np.abs(w.slip) <= KINEMATICS_SLIP).all(axis=1)
+
+
 def run_contact_angles(ctx: Context) -> ExperimentResult:
     """The footnote of Sect. 3: 3D-Odometry also computes the wheel-ground contact angles."""
     terrains = {"block 11.6 cm": Terrain.steps([0.116], [0.6], lengths=0.5)}
     if not ctx.quick:
         terrains["hills"] = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
-    rows, within, exact = {}, {}, {}
+    rows, within, exact, domain = {}, {}, {}, {}
     for name, terrain in terrains.items():
         # the same drive with exact sensors: what the kinematics itself gets wrong
         log = require_sound(
@@ -328,6 +344,9 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         rows[name] = {w: rms(valid[:, i], i) for i, w in enumerate(WHEEL_NAMES)}
         within[name] = {w: rms(valid[:, i] & free, i) for i, w in enumerate(WHEEL_NAMES)}
         within[name]["fork_on_a_stop"] = float(1.0 - free.mean())
+        holds = kinematics_holds(log) & free
+        domain[name] = {w: rms(valid[:, i] & holds, i) for i, w in enumerate(WHEEL_NAMES)}
+        domain[name]["share_of_the_run"] = float(holds.mean())
     text = "; ".join(f"{n}: " + ", ".join(f"{w} {v:.1f}°" for w, v in r.items()) for n, r in rows.items())
     text_free = "; ".join(
         f"{n} (fork on a stop {r['fork_on_a_stop']:.0%} of the time): "
@@ -335,14 +354,24 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         for n, r in within.items()
     )
     text_exact = "; ".join(f"{n}: " + ", ".join(f"{w} {v:.1f}°" for w, v in r.items()) for n, r in exact.items())
+    text_domain = "; ".join(
+        f"{n} ({r['share_of_the_run']:.0%} of the run): " + ", ".join(f"{w} {r[w]:.1f}°" for w in WHEEL_NAMES)
+        for n, r in domain.items()
+    )
     return ExperimentResult(
-        {"rms_deg": rows, "rms_deg_fork_off_its_stops": within, "rms_deg_exact_sensors": exact},
+        {
+            "rms_deg": rows,
+            "rms_deg_fork_off_its_stops": within,
+            "rms_deg_exact_sensors": exact,
+            "rms_deg_where_the_kinematics_holds": domain,
+        },
         [],
         [],
         notes=f"Contact-angle RMS error per wheel where the wheel touches one surface (goal: 5°): {text}. "
         f"With the fork off its stops as well: {text_free}. The same drives with exact sensors (no noise, "
         f"bias or quantisation; what 3D-Odometry's no-slip kinematics itself gets wrong at faces, landings and "
-        f"slip): {text_exact}.",
+        f"slip): {text_exact}. Where the kinematics' premises hold (all six wheels loaded, none slipping more "
+        f"than {KINEMATICS_SLIP:.0%}, the fork off its stops): {text_domain}.",
     )
 
 
