@@ -63,6 +63,42 @@ def test_stub_matches_the_extension():
         assert ast.get_docstring(node), f"{name} has no docstring in the stub"
 
 
+def _stub_defaults(node: ast.FunctionDef) -> dict[str, object]:
+    args = node.args.args[len(node.args.args) - len(node.args.defaults) :]
+    return {a.arg: ast.literal_eval(d) for a, d in zip(args, node.args.defaults, strict=True)}
+
+
+def test_odometry_defaults_agree_everywhere():
+    """Every odometry setting's default is written in the Rust ``Default``, the two pyo3 signatures,
+    the two stub entries and ``solero.odometry``'s signature: all six say the same."""
+    from solero import odometry
+
+    rust = _core.odometry_default_settings()
+    settings = set(rust) - {"method"}
+    funcs, _ = stub_names()
+    init = next(n for n in stub_classes()["Odometry"].body if isinstance(n, ast.FunctionDef) and n.name == "__init__")
+    places = {
+        "_core.odometry_run": dict(inspect.signature(_core.odometry_run).parameters),
+        "_core.Odometry": dict(inspect.signature(_core.Odometry).parameters),
+        "solero.odometry.run_with_contacts": dict(inspect.signature(odometry.run_with_contacts).parameters),
+    }
+    defaults = {name: {k: p.default for k, p in params.items()} for name, params in places.items()}
+    defaults["_core.pyi odometry_run"] = _stub_defaults(funcs["odometry_run"])
+    defaults["_core.pyi Odometry.__init__"] = _stub_defaults(init)
+    for place, values in defaults.items():
+        missing = settings - set(values)
+        assert not missing, f"{place} takes no {sorted(missing)}"
+        for key in settings:
+            assert values[key] == rust[key], (
+                f"{place}: {key} defaults to {values[key]!r}, the Rust default is {rust[key]!r}"
+            )
+    assert (
+        defaults["_core.Odometry"]["method"]
+        == defaults["solero.odometry.run_with_contacts"]["method"]
+        == rust["method"]
+    )
+
+
 def test_wrong_python_types_never_panic():
     """Every extension function given junk raises a Python exception (no Rust panic crosses)."""
     funcs, _ = stub_names()
@@ -70,6 +106,8 @@ def test_wrong_python_types_never_panic():
     for name, node in funcs.items():
         f = getattr(_core, name)
         nargs = len([a for a in node.args.args]) - len(node.args.defaults)
+        if nargs == 0:
+            continue  # nothing to give junk to
         for j in junk:
             with pytest.raises((TypeError, ValueError)):
                 f(*([j] * nargs))

@@ -223,6 +223,10 @@ def odometry_run(
         InputError: an unknown method, mismatched lengths, NaN, non-increasing times, bad settings.
     """
 
+def odometry_default_settings() -> dict[str, float | bool | str]:
+    """The Rust defaults of every odometry setting by keyword (``method`` is ``"3d"``): what the
+    keyword defaults of ``odometry_run``, ``Odometry`` and ``solero.odometry`` repeat."""
+
 def fork_front_wheel(geometry: RoverGeometry, q: float) -> F64:
     """The front wheel centre ``(3,)`` in the body frame (m) at fork angle ``q`` (rad).
 

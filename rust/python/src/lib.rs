@@ -41,6 +41,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fusion_init::clock_offset, m)?)?;
     m.add_function(wrap_pyfunction!(odometry::odometry_run, m)?)?;
     m.add_function(wrap_pyfunction!(odometry::fork_front_wheel, m)?)?;
+    m.add_function(wrap_pyfunction!(odometry::odometry_default_settings, m)?)?;
     m.add_function(wrap_pyfunction!(geometry::quat_to_rotation_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(geometry::rotation_matrix_to_quat, m)?)?;
     m.add_function(wrap_pyfunction!(geometry::euler_zyx_from_quat, m)?)?;

@@ -181,6 +181,51 @@ pub fn odometry_run<'py>(
     steps_to_dict(py, &steps)
 }
 
+/// The Rust defaults of every odometry setting (`OdometrySettings::default()`), by keyword: what
+/// the keyword defaults of `odometry_run`, `Odometry`, the stubs and `solero.odometry` must repeat.
+#[pyfunction]
+pub fn odometry_default_settings(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    // Destructured whole: a setting added to the struct and not here does not compile.
+    let OdometrySettings {
+        method,
+        min_link_rotation_rad,
+        min_contact_motion_m,
+        min_step_m,
+        ground_change_rad2_per_m,
+        rolling_noise,
+        max_contact_angle_rad,
+        ground_memory_m,
+        link_rotation_noise_rad,
+        heading_from_steering,
+        bogie_slip_ratio,
+        track_scale,
+    } = OdometrySettings::default();
+    let d = PyDict::new(py);
+    d.set_item(
+        "method",
+        match method {
+            Method::ThreeD => "3d",
+            Method::Standard => "standard",
+        },
+    )?;
+    for (name, v) in [
+        ("min_link_rotation_rad", min_link_rotation_rad),
+        ("min_contact_motion_m", min_contact_motion_m),
+        ("min_step_m", min_step_m),
+        ("ground_change_rad2_per_m", ground_change_rad2_per_m),
+        ("rolling_noise", rolling_noise),
+        ("max_contact_angle_rad", max_contact_angle_rad),
+        ("ground_memory_m", ground_memory_m),
+        ("link_rotation_noise_rad", link_rotation_noise_rad),
+        ("bogie_slip_ratio", bogie_slip_ratio),
+        ("track_scale", track_scale),
+    ] {
+        d.set_item(name, v)?;
+    }
+    d.set_item("heading_from_steering", heading_from_steering)?;
+    Ok(d)
+}
+
 /// The front wheel centre `(3,)` in the body frame (m) at fork angle `q` (rad), from the four-bar.
 #[pyfunction]
 pub fn fork_front_wheel<'py>(
