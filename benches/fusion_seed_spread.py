@@ -11,6 +11,11 @@ than odometry alone, odometry's attitude errors cancel its slip there, and a bet
 not help; a filter that also corrects the distance (or whose attitude errors happen to cancel the
 slip too) can still end closer, as the fused runs over the 2 cm block do.
 
+And the fused run started from the true pose with the simulator's true gyro bias known to
+1e-4 rad/s (``known_bias_goal_error_mm``): what a perfect still start would give, the bias being
+what a driving rover's filter cannot learn from odometry whose yaw errors are slow (their
+0.5 s residuals correlate 0.4-0.8 from one window to the next on random ground).
+
     python3 benches/fusion_seed_spread.py              # seeds 0-7, about 40 s
     python3 benches/fusion_seed_spread.py --seeds 4
     python3 benches/fusion_seed_spread.py --test-runs  # the 21 runs of tests/test_fusion_sim.py, about 25 s
@@ -20,7 +25,9 @@ ground 2, 16.3 +- 1.7 / 20.3 +- 0.6 / 37.1 +- 10.6, the true attitude worse at 7
 the fused at 8 of 8; random ground 3, 19.5 +- 2.4 / 19.3 +- 1.7 / 38.7 +- 16.3, 2 and 8 of 8; the
 2 cm block, 5.7 +- 1.5 / 5.3 +- 0.4 / 5.8 +- 2.4, 3 and 3 of 8. Over the 21 test runs
 (``--test-runs``) the true attitude ends worse than odometry alone in 3 (the 2 cm block at seeds
-1 and 2, random ground 2), the fused in 3 (the 2 cm block at seed 0, random ground 2 and 3).
+1 and 2, random ground 2), the fused in 3 (the 2 cm block at seed 0, random ground 2 and 3), and
+the fused with the bias known in the same 3 (5.5, 22.1 and 23.6 mm against odometry's 5.3, 16.7
+and 20.9), though its mean is 16.3 mm against the fused 22.4 (odometry alone 39.3).
 """
 
 from __future__ import annotations
@@ -58,14 +65,43 @@ def true_attitude_goal_error_mm(odo, truth) -> float:
     return float(np.linalg.norm(end - truth.interpolate(t[-1:]).positions[0])) * 1e3
 
 
-def errors_mm(log) -> tuple[float, float, float]:
-    """(odometry, odometry with the true attitude, odometry + IMU) at the goal, mm."""
+#: The known-bias diagnostic's gyro-bias standard deviation, rad/s: what a still start of about
+#: 25 s gives with the simulator's gyro (5e-4 rad/s/sqrt(Hz)).
+KNOWN_BIAS_SIGMA = 1e-4
+
+
+def known_bias_goal_error_mm(log, odo) -> float:
+    """Odometry + IMU started from the true pose with the simulator's true gyro bias (its value at
+    the log's end; it drifts about 1e-4 rad/s over a run) known to :data:`KNOWN_BIAS_SIGMA`: what a
+    perfect still start would give. Its error at the goal, mm."""
+    truth = log.truth
+    params = fusion.params_for(log)
+    pose = np.concatenate([truth.positions[0], truth.quaternions[0]])
+    bias = np.asarray(log.meta["imu_errors"]["gyro_bias"], dtype=float)
+    x0, p0 = fusion.initial_state(pose, gyro_bias=bias, gyro_bias_sigma=KNOWN_BIAS_SIGMA, params=params)
+    fused = fusion.run(
+        log,
+        ("imu", "inclinometer", "odometry"),
+        odometry=odo,
+        params=params,
+        x0=x0,
+        P0=p0,
+        t0=float(truth.t[0]),
+        static_init=False,
+    )
+    return goal_error_mm(fused.trajectory, truth)
+
+
+def errors_mm(log) -> tuple[float, float, float, float]:
+    """(odometry, odometry with the true attitude, odometry + IMU, odometry + IMU with the gyro
+    bias known) at the goal, mm."""
     odo = odometry.run(log, "3d")
     fused = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odo)
     return (
         goal_error_mm(odo, log.truth),
         true_attitude_goal_error_mm(odo, log.truth),
         goal_error_mm(fused.trajectory, log.truth),
+        known_bias_goal_error_mm(log, odo),
     )
 
 
@@ -75,8 +111,9 @@ def main() -> None:
     ap.add_argument("--test-runs", action="store_true", help="the 21 runs of tests/test_fusion_sim.py, one seed each")
     args = ap.parse_args()
     if args.test_runs:
-        print(f"{'run':24s} {'odometry':>9s} {'true att.':>9s} {'fused':>9s}  (mm at the goal)")
-        worse = np.zeros(2, int)
+        print(f"{'run':24s} {'odometry':>9s} {'true att.':>9s} {'fused':>9s} {'bias known':>10s}  (mm at the goal)")
+        worse = np.zeros(3, int)
+        totals = []
         for name, (terrain, seed, waypoints, kw) in imu_odometry_comparison_runs().items():
             log = Rover(terrain, seed=seed).drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
             if not log.meta["completed"]:
@@ -85,12 +122,19 @@ def main() -> None:
             e = errors_mm(log)
             is_worse = np.array(e[1:]) > e[0]
             worse += is_worse
-            flags = "".join(f"  {k} worse" for k, w in zip(("true attitude", "fused"), is_worse, strict=True) if w)
-            print(f"{name:24s} {e[0]:9.1f} {e[1]:9.1f} {e[2]:9.1f}{flags}")
-        print(f"worse than odometry alone: with the true attitude {worse[0]}, fused {worse[1]}")
+            labels = ("true attitude", "fused", "bias known")
+            flags = "".join(f"  {k} worse" for k, w in zip(labels, is_worse, strict=True) if w)
+            print(f"{name:24s} {e[0]:9.1f} {e[1]:9.1f} {e[2]:9.1f} {e[3]:10.1f}{flags}")
+            totals.append(e)
+        mean = np.mean(totals, axis=0)
+        print(
+            f"worse than odometry alone: with the true attitude {worse[0]}, fused {worse[1]}, fused with the bias "
+            f"known {worse[2]}; means {mean[0]:.1f} / {mean[1]:.1f} / {mean[2]:.1f} / {mean[3]:.1f} mm"
+        )
         return
     print(
-        f"{'terrain':16s} {'odometry, mm':>16s} {'true attitude, mm':>18s} {'fused, mm':>16s}  worse: true att. / fused"
+        f"{'terrain':16s} {'odometry, mm':>16s} {'true attitude, mm':>18s} {'fused, mm':>16s} {'bias known, mm':>16s}"
+        "  worse: true att. / fused / bias known"
     )
     for name, (terrain, waypoints, kw) in CASES.items():
         rows = []
@@ -103,8 +147,9 @@ def main() -> None:
         r = np.array(rows)
         print(
             f"{name:16s} {r[:, 0].mean():8.1f} +- {r[:, 0].std():4.1f} {r[:, 1].mean():10.1f} +- {r[:, 1].std():4.1f}"
-            f" {r[:, 2].mean():8.1f} +- {r[:, 2].std():4.1f}"
-            f"  {int(np.sum(r[:, 1] > r[:, 0]))} / {int(np.sum(r[:, 2] > r[:, 0]))} of {len(r)}"
+            f" {r[:, 2].mean():8.1f} +- {r[:, 2].std():4.1f} {r[:, 3].mean():8.1f} +- {r[:, 3].std():4.1f}"
+            f"  {int(np.sum(r[:, 1] > r[:, 0]))} / {int(np.sum(r[:, 2] > r[:, 0]))} / {int(np.sum(r[:, 3] > r[:, 0]))}"
+            f" of {len(r)}"
         )
 
 

@@ -58,7 +58,10 @@ def test_the_imu_improves_odometry_on_average_and_in_most_runs(runs):
     "On the straight blocks the gyro's z bias, unknown without a still phase, costs the fused heading 0.15-0.3 deg "
     "where odometry's is 0.01-0.07 deg. Even the true attitude alone (odometry's steps turned by it: "
     "benches/fusion_seed_spread.py --test-runs) ends worse than odometry alone on random ground 2 (20.3 against "
-    "16.7 mm; at 7 of 8 sensor seeds): there a better attitude does not help, only seeing the slip would",
+    "16.7 mm; at 7 of 8 sensor seeds): there a better attitude does not help, only seeing the slip would. A "
+    "perfect still start does not either: started from the true pose with the true gyro bias known to 1e-4 rad/s "
+    "the fused mean over the 21 runs goes 22.4 -> 16.3 mm but the same 3 runs end worse (5.5, 22.1 and 23.6 mm; "
+    "the bench's 'bias known' column)",
 )
 def test_the_imu_is_at_least_as_good_in_every_run(runs):
     assert all(ef <= eo for eo, ef in runs.values())
