@@ -19,15 +19,21 @@ what a driving rover's filter cannot learn from odometry whose yaw errors are sl
     python3 benches/fusion_seed_spread.py              # seeds 0-7, about 40 s
     python3 benches/fusion_seed_spread.py --seeds 4
     python3 benches/fusion_seed_spread.py --test-runs  # the 21 runs of tests/test_fusion_sim.py, about 25 s
+    python3 benches/fusion_seed_spread.py --test-runs --still-s 20  # each run after 20 s at rest
 
-Measured 2026-12-17 (seeds 0-7; odometry / odometry with the true attitude / fused, mm): random
-ground 2, 16.3 +- 1.7 / 20.3 +- 0.6 / 37.1 +- 10.6, the true attitude worse at 7 of 8 seeds and
-the fused at 8 of 8; random ground 3, 19.5 +- 2.4 / 19.3 +- 1.7 / 38.7 +- 16.3, 2 and 8 of 8; the
-2 cm block, 5.7 +- 1.5 / 5.3 +- 0.4 / 5.8 +- 2.4, 3 and 3 of 8. Over the 21 test runs
+Measured 2026-12-17 (seeds 0-7; odometry / odometry with the true attitude / fused / fused with
+the bias known, mm): random ground 2, 16.3 +- 1.7 / 20.3 +- 0.6 / 34.0 +- 11.2 / 25.7 +- 5.3,
+worse at 7 / 8 / 8 of 8 seeds; random ground 3, 19.5 +- 2.4 / 19.3 +- 1.7 / 38.1 +- 16.6 /
+24.6 +- 5.0, 2 / 8 / 7 of 8; the 2 cm block, 5.7 +- 1.5 / 5.3 +- 0.4 / 5.9 +- 2.1 / 6.1 +- 3.1,
+3 / 3 / 4 of 8. Over the 21 test runs
 (``--test-runs``) the true attitude ends worse than odometry alone in 3 (the 2 cm block at seeds
 1 and 2, random ground 2), the fused in 3 (the 2 cm block at seed 0, random ground 2 and 3), and
-the fused with the bias known in the same 3 (5.5, 22.1 and 23.6 mm against odometry's 5.3, 16.7
-and 20.9), though its mean is 16.3 mm against the fused 22.4 (odometry alone 39.3).
+the fused with the bias known in the same 3 (5.3, 23.1 and 23.5 mm against odometry's 5.3, 16.7
+and 20.9), though its mean is 15.9 mm against the fused 22.2 (odometry alone 39.3). With a 20 s
+still start before each run (``--still-s 20``, about 60 s) the static alignment finds the bias as
+well as the oracle's (fused mean 15.5 mm, the bias known 15.3) and 6 runs end worse than odometry
+alone (three of the 2 and 3.5 cm blocks, where odometry ends within 6 mm, the 13 cm block at
+seed 1, random ground 2 and 3).
 """
 
 from __future__ import annotations
@@ -109,13 +115,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=8, help="sensor-noise seeds 0..N-1 (default 8)")
     ap.add_argument("--test-runs", action="store_true", help="the 21 runs of tests/test_fusion_sim.py, one seed each")
+    ap.add_argument("--still-s", type=float, default=0.0, help="stand still this long before driving (s; default 0)")
     args = ap.parse_args()
+
+    def drive(terrain, seed: int, waypoints, kw: dict):
+        rover = Rover(terrain, seed=seed)
+        for _ in range(round(args.still_s * rover.rates.control_hz)):
+            rover.step(0.0, 0.0)
+        return rover.drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
+
     if args.test_runs:
         print(f"{'run':24s} {'odometry':>9s} {'true att.':>9s} {'fused':>9s} {'bias known':>10s}  (mm at the goal)")
         worse = np.zeros(3, int)
         totals = []
         for name, (terrain, seed, waypoints, kw) in imu_odometry_comparison_runs().items():
-            log = Rover(terrain, seed=seed).drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
+            log = drive(terrain, seed, waypoints, kw)
             if not log.meta["completed"]:
                 print(f"  {name}: {log.meta['reason']} (left out)")
                 continue
@@ -139,7 +153,7 @@ def main() -> None:
     for name, (terrain, waypoints, kw) in CASES.items():
         rows = []
         for seed in range(args.seeds):
-            log = Rover(terrain(), seed=seed).drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
+            log = drive(terrain(), seed, waypoints, kw)
             if not log.meta["completed"]:
                 print(f"  {name}, seed {seed}: {log.meta['reason']} (left out)")
                 continue

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import solero
 from solero import evaluate, fusion, odometry
 from solero.experiments.fusion import imu_odometry_comparison_runs
 from solero.experiments.odometry import RANDOM_GROUND_WAYPOINTS, RUN_OUT_M
@@ -51,8 +52,8 @@ def test_the_imu_improves_odometry_on_average_and_in_most_runs(runs):
 @pytest.mark.xfail(
     strict=True,
     reason="issue #15's Must: at least as good in every run; measured worse in 3 of 21 on main (the 2 cm "
-    "block, seed 0, 5.3 -> 6.7 mm, where odometry alone ends within millimetres; random ground 2 and 3, 16.7 -> "
-    "42.0 and 20.9 -> 28.5 mm). On random ground 3D-Odometry's distance is 0.5 % long (slip) and its heading errors "
+    "block, seed 0, 5.3 -> 6.6 mm, where odometry alone ends within millimetres; random ground 2 and 3, 16.7 -> "
+    "31.9 and 20.9 -> 27.7 mm). On random ground 3D-Odometry's distance is 0.5 % long (slip) and its heading errors "
     "happen to cancel it at the goal: with near-perfect sensors random 3 ends 22.5 mm ahead fused against 2.7 mm for "
     "odometry, the fused heading 3x better (0.56 against 1.7 deg RMS); an IMU cannot see a 0.5 mm/s speed error. "
     "On the straight blocks the gyro's z bias, unknown without a still phase, costs the fused heading 0.15-0.3 deg "
@@ -60,8 +61,9 @@ def test_the_imu_improves_odometry_on_average_and_in_most_runs(runs):
     "benches/fusion_seed_spread.py --test-runs) ends worse than odometry alone on random ground 2 (20.3 against "
     "16.7 mm; at 7 of 8 sensor seeds): there a better attitude does not help, only seeing the slip would. A "
     "perfect still start does not either: started from the true pose with the true gyro bias known to 1e-4 rad/s "
-    "the fused mean over the 21 runs goes 22.4 -> 16.3 mm but the same 3 runs end worse (5.5, 22.1 and 23.6 mm; "
-    "the bench's 'bias known' column)",
+    "the fused mean over the 21 runs goes 22.2 -> 15.9 mm but the same 3 runs end worse (5.3, 23.1 and 23.5 mm; "
+    "the bench's 'bias known' column), and a real 20 s still start before each run (--still-s 20) gives 15.5 mm "
+    "with 6 runs worse",
 )
 def test_the_imu_is_at_least_as_good_in_every_run(runs):
     assert all(ef <= eo for eo, ef in runs.values())
@@ -101,3 +103,39 @@ def test_with_near_perfect_sensors_the_imu_fixes_the_heading_and_shows_odometrys
     assert h_fus < 0.5 * h_odo
     assert v_odo > v_true
     assert along > 0.5 * np.linalg.norm(e)
+
+
+def test_the_bias_states_walk_as_the_imus_datasheet_says():
+    """``params_for`` takes the biases' time constants from the log's bias random walks: a
+    Gauss-Markov state of stationary sigma and time constant tau walks at sqrt(2 sigma² / tau)."""
+    log = Rover(Terrain.flat(), seed=0).drive([(0.2, 0.0)], speed=0.1)
+    imu = log.meta["noise"]["imu"]
+    p = fusion.params_for(log).to_dict()
+    for sensor in ("gyro", "accel"):
+        walk = np.sqrt(2 * p[f"{sensor}_bias_sigma"] ** 2 / p[f"{sensor}_bias_tau_s"])
+        assert walk == pytest.approx(imu[f"{sensor}_bias_walk"], rel=1e-9), sensor
+    assert fusion.params_for(log, gyro_bias_tau_s=50.0).to_dict()["gyro_bias_tau_s"] == 50.0
+    log.meta["noise"]["imu"]["gyro_bias_walk"] = -1e-5
+    with pytest.raises(solero.InputError, match="gyro_bias_walk"):
+        fusion.params_for(log)
+
+
+def test_a_still_start_learns_the_gyro_bias_from_the_whole_still_phase():
+    """20 s at rest, then a 1 m drive: the z-gyro bias at the first motion is the still phase's
+    mean, within 2.5e-4 rad/s of the simulator's (2.3 times the 20 s mean's 1.1e-4 at its gyro's
+    5e-4 rad/s/sqrt(Hz)); measured 0.03-0.15e-3 at sensor seeds 0-2. With the bias state walking at
+    the simulated SOLERO's old 4.5e-4 rad/s/sqrt(s) (sigma 0.01, 1000 s) it followed the last
+    second's mean: 0.15-0.45e-3."""
+    errors = []
+    for seed in range(3):
+        rover = Rover(Terrain.flat(), seed=seed)
+        for _ in range(20 * 50):
+            rover.step(0.0, 0.0)
+        log = rover.drive([(1.0, 0.0)], speed=0.1, run_out=RUN_OUT_M)
+        fused = fusion.run(log, ("imu", "inclinometer", "odometry"))
+        assert fused.start["alignment"] is not None
+        k = int(np.searchsorted(fused.trajectory.t, fused.start["alignment"]["t_end"]))
+        bias = fused.states[k, fusion.STATE["bg"]][2]
+        errors.append(abs(bias - log.meta["imu_errors"]["gyro_bias"][2]))
+    print("z-gyro bias error at the first motion, mrad/s:", np.round(np.array(errors) * 1e3, 3))
+    assert max(errors) <= 2.5e-4, errors

@@ -178,6 +178,13 @@ def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -
     - the IMU's white noise per sample from its densities, ``log.meta["noise"]["imu"]``
       (``gyro_density`` rad/s/sqrt(Hz), ``accel_density`` m/s²/sqrt(Hz)) at
       ``log.meta["rates_hz"]["imu"]``, as the simulator records them (a datasheet's values);
+    - from the biases' random walks there (``gyro_bias_walk`` rad/s/sqrt(s), ``accel_bias_walk``
+      m/s²/sqrt(s); 0 or absent: not given) the bias states' time constants, ``2 sigma² / walk²``
+      with the bias sigma below (a Gauss-Markov state of that sigma walks as fast), unless
+      ``overrides`` gives the time constant. The simulated SOLERO's gyro walks at 2e-5: its bias
+      state, sigma 0.01 with the default 1000 s, had walked 20 times as fast, and a 20 s still
+      start's bias then followed the last second's gyro mean (0.1-0.4 mrad/s off at the start of
+      the drive; with the walk's 5e5 s 0.0-0.24);
     - for a simulator log, :data:`SIMULATED_SOLERO`'s motion model.
     """
     kw: dict[str, float | bool | None] = {}
@@ -203,6 +210,19 @@ def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -
     if meta.get("source") == "solero.sim":
         kw.update(SIMULATED_SOLERO)
     kw.update(overrides)
+    # A Gauss-Markov bias of stationary sigma and time constant tau walks at sqrt(2 sigma² / tau):
+    # a datasheet's walk gives tau (the sigma, the bias's reach, stays the model's).
+    defaults = _core.FilterParams().to_dict()
+    for sensor, unit in (("gyro", "rad/s/sqrt(s)"), ("accel", "m/s²/sqrt(s)")):
+        if f"{sensor}_bias_walk" not in noise or f"{sensor}_bias_tau_s" in overrides:
+            continue
+        name = f"log.meta['noise']['imu']['{sensor}_bias_walk']"
+        walk = float(float_array([noise[f"{sensor}_bias_walk"]], name, (1,))[0])
+        if walk < 0.0:
+            raise InputError(f"{name}: expected a bias random walk >= 0 ({unit}; 0: none given), got {walk}")
+        if walk > 0.0:
+            sigma = float(kw.get(f"{sensor}_bias_sigma", defaults[f"{sensor}_bias_sigma"]))
+            kw[f"{sensor}_bias_tau_s"] = 2.0 * sigma**2 / walk**2
     return FilterParams(**kw)
 
 
