@@ -115,9 +115,10 @@ def test_the_bias_states_walk_as_the_imus_datasheet_says():
         walk = np.sqrt(2 * p[f"{sensor}_bias_sigma"] ** 2 / p[f"{sensor}_bias_tau_s"])
         assert walk == pytest.approx(imu[f"{sensor}_bias_walk"], rel=1e-9), sensor
     assert fusion.params_for(log, gyro_bias_tau_s=50.0).to_dict()["gyro_bias_tau_s"] == 50.0
-    log.meta["noise"]["imu"]["gyro_bias_walk"] = -1e-5
-    with pytest.raises(solero.InputError, match="gyro_bias_walk"):
-        fusion.params_for(log)
+    for bad in (-1e-5, float("nan"), "2e-5", None, [2e-5]):
+        log.meta["noise"]["imu"]["gyro_bias_walk"] = bad
+        with pytest.raises(solero.InputError, match=r"gyro_bias_walk'\]: expected a bias random walk >= 0"):
+            fusion.params_for(log)
 
 
 def test_a_still_start_learns_the_gyro_bias_from_the_whole_still_phase():

@@ -217,9 +217,13 @@ def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -
         if f"{sensor}_bias_walk" not in noise or f"{sensor}_bias_tau_s" in overrides:
             continue
         name = f"log.meta['noise']['imu']['{sensor}_bias_walk']"
-        walk = float(float_array([noise[f"{sensor}_bias_walk"]], name, (1,))[0])
-        if walk < 0.0:
-            raise InputError(f"{name}: expected a bias random walk >= 0 ({unit}; 0: none given), got {walk}")
+        value = noise[f"{sensor}_bias_walk"]
+        expected = f"a bias random walk >= 0 ({unit}; 0: none given)"
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise InputError(f"{name}: expected {expected}, got {type(value).__name__} {value!r}")
+        walk = float(value)
+        if not (np.isfinite(walk) and walk >= 0.0):
+            raise InputError(f"{name}: expected {expected}, got {walk}")
         if walk > 0.0:
             sigma = float(kw.get(f"{sensor}_bias_sigma", defaults[f"{sensor}_bias_sigma"]))
             kw[f"{sensor}_bias_tau_s"] = 2.0 * sigma**2 / walk**2
