@@ -31,7 +31,8 @@ worse at 7 / 8 / 8 of 8 seeds; random ground 3, 19.5 +- 2.4 / 19.3 +- 1.7 / 38.1
 the fused with the bias known in the same 3 (5.3, 23.1 and 23.5 mm against odometry's 5.3, 16.7
 and 20.9), though its mean is 15.9 mm against the fused 22.2 (odometry alone 39.3). With a 20 s
 still start before each run (``--still-s 20``, about 60 s) the static alignment finds the bias as
-well as the oracle's (fused mean 15.5 mm, the bias known 15.3) and 6 runs end worse than odometry
+well as the oracle's (fused mean 15.5 mm, the bias known 15.3; the z bias at the first motion
+0.14 mrad/s RMS from the simulator's, at most 0.22) and 6 runs end worse than odometry
 alone (three of the 2 and 3.5 cm blocks, where odometry ends within 6 mm, the 13 cm block at
 seed 1, random ground 2 and 3).
 """
@@ -77,9 +78,10 @@ KNOWN_BIAS_SIGMA = 1e-4
 
 
 def known_bias_goal_error_mm(log, odo) -> float:
-    """Odometry + IMU started from the true pose with the simulator's true gyro bias (its value at
-    the log's end; it drifts about 1e-4 rad/s over a run) known to :data:`KNOWN_BIAS_SIGMA`: what a
-    perfect still start would give. Its error at the goal, mm."""
+    """Odometry + IMU started from the true pose with the simulator's gyro bias known to
+    :data:`KNOWN_BIAS_SIGMA`: about what a perfect still start would give (the bias taken is its
+    value at the log's end, which the simulator records; it drifts about 1e-4 rad/s over a run).
+    Its error at the goal, mm."""
     truth = log.truth
     params = fusion.params_for(log)
     pose = np.concatenate([truth.positions[0], truth.quaternions[0]])
@@ -96,6 +98,14 @@ def known_bias_goal_error_mm(log, odo) -> float:
         static_init=False,
     )
     return goal_error_mm(fused.trajectory, truth)
+
+
+def still_bias_error(log) -> float:
+    """The fused z-gyro bias where the still start's alignment ends, less the simulator's bias
+    there (``log.meta["gyro_bias_at_first_motion"]``, which :func:`main` records), rad/s."""
+    fused = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odometry.run(log, "3d"))
+    k = int(np.searchsorted(fused.trajectory.t, fused.start["alignment"]["t_end"]))
+    return float(fused.states[k, fusion.STATE["bg"]][2] - log.meta["gyro_bias_at_first_motion"][2])
 
 
 def errors_mm(log) -> tuple[float, float, float, float]:
@@ -122,12 +132,15 @@ def main() -> None:
         rover = Rover(terrain, seed=seed)
         for _ in range(round(args.still_s * rover.rates.control_hz)):
             rover.step(0.0, 0.0)
-        return rover.drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
+        bias = rover._imu.state()["gyro_bias"]  # the simulator's, at the first motion
+        log = rover.drive(waypoints, speed=0.1, run_out=RUN_OUT_M, **kw)
+        log.meta["gyro_bias_at_first_motion"] = bias.tolist()
+        return log
 
     if args.test_runs:
         print(f"{'run':24s} {'odometry':>9s} {'true att.':>9s} {'fused':>9s} {'bias known':>10s}  (mm at the goal)")
         worse = np.zeros(3, int)
-        totals = []
+        totals, still_errors = [], []
         for name, (terrain, seed, waypoints, kw) in imu_odometry_comparison_runs().items():
             log = drive(terrain, seed, waypoints, kw)
             if not log.meta["completed"]:
@@ -138,13 +151,22 @@ def main() -> None:
             worse += is_worse
             labels = ("true attitude", "fused", "bias known")
             flags = "".join(f"  {k} worse" for k, w in zip(labels, is_worse, strict=True) if w)
-            print(f"{name:24s} {e[0]:9.1f} {e[1]:9.1f} {e[2]:9.1f} {e[3]:10.1f}{flags}")
+            still = ""
+            if args.still_s > 0:
+                still_errors.append(still_bias_error(log))
+                still = f"  z bias at the first motion {still_errors[-1] * 1e3:+.3f} mrad/s"
+            print(f"{name:24s} {e[0]:9.1f} {e[1]:9.1f} {e[2]:9.1f} {e[3]:10.1f}{flags}{still}")
             totals.append(e)
         mean = np.mean(totals, axis=0)
         print(
             f"worse than odometry alone: with the true attitude {worse[0]}, fused {worse[1]}, fused with the bias "
             f"known {worse[2]}; means {mean[0]:.1f} / {mean[1]:.1f} / {mean[2]:.1f} / {mean[3]:.1f} mm"
         )
+        if still_errors:
+            err = np.abs(still_errors) * 1e3
+            print(
+                f"z-gyro bias at the first motion: RMS {np.sqrt(np.mean(err**2)):.3f}, largest {err.max():.3f} mrad/s"
+            )
         return
     print(
         f"{'terrain':16s} {'odometry, mm':>16s} {'true attitude, mm':>18s} {'fused, mm':>16s} {'bias known, mm':>16s}"

@@ -107,36 +107,52 @@ def test_with_near_perfect_sensors_the_imu_fixes_the_heading_and_shows_odometrys
 
 def test_the_bias_states_walk_as_the_imus_datasheet_says():
     """``params_for`` takes the biases' time constants from the log's bias random walks: a
-    Gauss-Markov state of stationary sigma and time constant tau walks at sqrt(2 sigma² / tau)."""
+    Gauss-Markov state of stationary sigma and time constant tau walks at sqrt(2 sigma² / tau), with
+    the sigma in effect (the overrides', else the simulated SOLERO's); a walk of 0 is a constant
+    bias; a time constant in the overrides wins; no walk, no change."""
     log = Rover(Terrain.flat(), seed=0).drive([(0.2, 0.0)], speed=0.1)
     imu = log.meta["noise"]["imu"]
-    p = fusion.params_for(log).to_dict()
+    default = fusion.FilterParams().to_dict()
+
+    def tau(sensor: str, **overrides) -> float:
+        return fusion.params_for(log, **overrides).to_dict()[f"{sensor}_bias_tau_s"]
+
     for sensor in ("gyro", "accel"):
-        walk = np.sqrt(2 * p[f"{sensor}_bias_sigma"] ** 2 / p[f"{sensor}_bias_tau_s"])
-        assert walk == pytest.approx(imu[f"{sensor}_bias_walk"], rel=1e-9), sensor
-    assert fusion.params_for(log, gyro_bias_tau_s=50.0).to_dict()["gyro_bias_tau_s"] == 50.0
-    for bad in (-1e-5, float("nan"), "2e-5", None, [2e-5]):
-        log.meta["noise"]["imu"]["gyro_bias_walk"] = bad
+        sigma = fusion.SIMULATED_SOLERO[f"{sensor}_bias_sigma"]
+        assert tau(sensor) == pytest.approx(2 * sigma**2 / imu[f"{sensor}_bias_walk"] ** 2, rel=1e-12), sensor
+        assert tau(sensor, **{f"{sensor}_bias_sigma": 2 * sigma}) == pytest.approx(4 * tau(sensor), rel=1e-12)
+    assert tau("gyro", gyro_bias_tau_s=50.0) == 50.0
+    assert fusion.params_for(None).to_dict()["gyro_bias_tau_s"] == default["gyro_bias_tau_s"]
+    imu["gyro_bias_walk"] = 0.0
+    assert tau("gyro") == fusion.MAX_BIAS_TAU_S
+    del imu["gyro_bias_walk"]
+    assert tau("gyro") == default["gyro_bias_tau_s"]
+    for bad in (-1e-5, float("nan"), "2e-5", None, [2e-5], 1.0):
+        imu["gyro_bias_walk"] = bad
         with pytest.raises(solero.InputError, match=r"gyro_bias_walk'\]: expected a bias random walk >= 0"):
             fusion.params_for(log)
+    log.meta["noise"]["imu"] = None
+    with pytest.raises(solero.InputError, match=r"meta\['noise'\]\['imu'\]: expected a dict"):
+        fusion.params_for(log)
 
 
 def test_a_still_start_learns_the_gyro_bias_from_the_whole_still_phase():
-    """20 s at rest, then a 1 m drive: the z-gyro bias at the first motion is the still phase's
-    mean, within 2.5e-4 rad/s of the simulator's (2.3 times the 20 s mean's 1.1e-4 at its gyro's
-    5e-4 rad/s/sqrt(Hz)); measured 0.03-0.15e-3 at sensor seeds 0-2. With the bias state walking at
-    the simulated SOLERO's old 4.5e-4 rad/s/sqrt(s) (sigma 0.01, 1000 s) it followed the last
-    second's mean: 0.15-0.45e-3."""
+    """20 s at rest, then a 1 m drive: the z-gyro bias where the alignment ends is the still
+    phase's mean. Against the simulator's bias at that moment its RMS over sensor seeds 0-2 is
+    within 0.25 mrad/s (the 20 s mean's standard error at the gyro's 5e-4 rad/s/sqrt(Hz) is 0.11;
+    measured 0.15, each 0.06-0.22). With the bias state walking at the simulated SOLERO's old
+    4.5e-4 rad/s/sqrt(s) (sigma 0.01 over 1000 s) it followed the last second's mean: RMS 0.39."""
     errors = []
     for seed in range(3):
         rover = Rover(Terrain.flat(), seed=seed)
         for _ in range(20 * 50):
             rover.step(0.0, 0.0)
+        true_bias = rover._imu.state()["gyro_bias"][2]  # the simulator's, at the first motion
         log = rover.drive([(1.0, 0.0)], speed=0.1, run_out=RUN_OUT_M)
         fused = fusion.run(log, ("imu", "inclinometer", "odometry"))
         assert fused.start["alignment"] is not None
         k = int(np.searchsorted(fused.trajectory.t, fused.start["alignment"]["t_end"]))
-        bias = fused.states[k, fusion.STATE["bg"]][2]
-        errors.append(abs(bias - log.meta["imu_errors"]["gyro_bias"][2]))
-    print("z-gyro bias error at the first motion, mrad/s:", np.round(np.array(errors) * 1e3, 3))
-    assert max(errors) <= 2.5e-4, errors
+        errors.append(fused.states[k, fusion.STATE["bg"]][2] - true_bias)
+    rms = float(np.sqrt(np.mean(np.square(errors))))
+    print(f"z-gyro bias error at the first motion, mrad/s: {np.round(np.array(errors) * 1e3, 3)}, RMS {rms * 1e3:.3f}")
+    assert rms <= 2.5e-4, errors

@@ -168,6 +168,12 @@ SIMULATED_SOLERO = {
 }
 
 
+#: The bias states' time-constant range that :func:`params_for` derives from a datasheet's walk, s:
+#: the filter's limit (a constant bias), and a second (below it a "bias" is white noise).
+MAX_BIAS_TAU_S = 1e12
+MIN_BIAS_TAU_S = 1.0
+
+
 def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -> _core.FilterParams:
     """:class:`FilterParams` for a log, then ``overrides``:
 
@@ -179,12 +185,12 @@ def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -
       (``gyro_density`` rad/s/sqrt(Hz), ``accel_density`` m/s²/sqrt(Hz)) at
       ``log.meta["rates_hz"]["imu"]``, as the simulator records them (a datasheet's values);
     - from the biases' random walks there (``gyro_bias_walk`` rad/s/sqrt(s), ``accel_bias_walk``
-      m/s²/sqrt(s); 0 or absent: not given) the bias states' time constants, ``2 sigma² / walk²``
-      with the bias sigma below (a Gauss-Markov state of that sigma walks as fast), unless
-      ``overrides`` gives the time constant. The simulated SOLERO's gyro walks at 2e-5: its bias
-      state, sigma 0.01 with the default 1000 s, had walked 20 times as fast, and a 20 s still
-      start's bias then followed the last second's gyro mean (0.1-0.4 mrad/s off at the start of
-      the drive; with the walk's 5e5 s 0.0-0.24);
+      m/s²/sqrt(s), as the simulator records them) the bias states' time constants: a Gauss-Markov
+      state of stationary sigma and time constant tau walks at sqrt(2 sigma² / tau), so
+      ``tau = 2 sigma² / walk²`` with the bias sigma in effect (``gyro_bias_sigma`` of the
+      overrides, else of :data:`SIMULATED_SOLERO` for a simulator log, else the default; a larger
+      sigma gives a longer tau, the walk stays the datasheet's). A walk of 0 is a constant bias:
+      the longest time constant, 1e12 s. ``overrides`` giving the time constant wins;
     - for a simulator log, :data:`SIMULATED_SOLERO`'s motion model.
     """
     kw: dict[str, float | bool | None] = {}
@@ -200,7 +206,9 @@ def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -
     if "gnss_antenna" in meta:
         ant = float_array(meta["gnss_antenna"], "log.meta['gnss_antenna']", (3,))
         kw.update(antenna_x=float(ant[0]), antenna_y=float(ant[1]), antenna_z=float(ant[2]))
-    noise = meta.get("noise", {}).get("imu", {}) if isinstance(meta.get("noise"), dict) else {}
+    noise = meta["noise"].get("imu", {}) if isinstance(meta.get("noise"), dict) else {}
+    if not isinstance(noise, dict):
+        raise InputError(f"log.meta['noise']['imu']: expected a dict of the IMU's noise, got {type(noise).__name__}")
     rate = meta.get("rates_hz", {}).get("imu") if isinstance(meta.get("rates_hz"), dict) else None
     if noise and rate:
         for key, name in (("gyro_density", "gyro_sigma"), ("accel_density", "accel_sigma")):
@@ -210,24 +218,29 @@ def params_for(log: SensorLog | None = None, **overrides: float | bool | None) -
     if meta.get("source") == "solero.sim":
         kw.update(SIMULATED_SOLERO)
     kw.update(overrides)
-    # A Gauss-Markov bias of stationary sigma and time constant tau walks at sqrt(2 sigma² / tau):
-    # a datasheet's walk gives tau (the sigma, the bias's reach, stays the model's).
-    defaults = _core.FilterParams().to_dict()
+    params = FilterParams(**kw)  # checks every value, a sigma the overrides give among them
+    d, walked = params.to_dict(), {}
     for sensor, unit in (("gyro", "rad/s/sqrt(s)"), ("accel", "m/s²/sqrt(s)")):
         if f"{sensor}_bias_walk" not in noise or f"{sensor}_bias_tau_s" in overrides:
             continue
         name = f"log.meta['noise']['imu']['{sensor}_bias_walk']"
         value = noise[f"{sensor}_bias_walk"]
-        expected = f"a bias random walk >= 0 ({unit}; 0: none given)"
+        expected = f"a bias random walk >= 0 ({unit}; 0: a constant bias)"
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
             raise InputError(f"{name}: expected {expected}, got {type(value).__name__} {value!r}")
-        walk = float(value)
+        walk, sigma = float(value), float(d[f"{sensor}_bias_sigma"])
         if not (np.isfinite(walk) and walk >= 0.0):
             raise InputError(f"{name}: expected {expected}, got {walk}")
-        if walk > 0.0:
-            sigma = float(kw.get(f"{sensor}_bias_sigma", defaults[f"{sensor}_bias_sigma"]))
-            kw[f"{sensor}_bias_tau_s"] = 2.0 * sigma**2 / walk**2
-    return FilterParams(**kw)
+        if sigma == 0.0:
+            continue  # a bias held at its mean does not walk
+        tau = MAX_BIAS_TAU_S if walk == 0.0 else min(2.0 * (sigma / walk) ** 2, MAX_BIAS_TAU_S)
+        if tau < MIN_BIAS_TAU_S:
+            raise InputError(
+                f"{name}: expected {expected} that leaves the bias a time constant of at least {MIN_BIAS_TAU_S:g} s "
+                f"at its sigma {sigma:g}, got {walk:g} (tau {tau:.3g} s: white noise, not a bias)"
+            )
+        walked[f"{sensor}_bias_tau_s"] = tau
+    return _with(params, **walked) if walked else params
 
 
 def _with(params: _core.FilterParams, **changes: float | bool | None) -> _core.FilterParams:
