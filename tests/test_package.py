@@ -92,11 +92,9 @@ def test_odometry_defaults_agree_everywhere():
             assert values[key] == rust[key], (
                 f"{place}: {key} defaults to {values[key]!r}, the Rust default is {rust[key]!r}"
             )
-    assert (
-        defaults["_core.Odometry"]["method"]
-        == defaults["solero.odometry.run_with_contacts"]["method"]
-        == rust["method"]
-    )
+    keys = ("_core.Odometry", "_core.pyi Odometry.__init__", "solero.odometry.run_with_contacts")
+    methods = [defaults[k]["method"] for k in keys]
+    assert methods == [rust["method"]] * 3, methods
 
 
 def test_wrong_python_types_never_panic():
