@@ -307,57 +307,52 @@ def kinematics_holds(log) -> np.ndarray:
     return (w.normal_force > LOADED_N).all(axis=1) & (np.abs(w.slip) <= KINEMATICS_SLIP).all(axis=1)
 
 
+def _contact_rms_deg(est: np.ndarray, true: np.ndarray, mask: np.ndarray) -> dict[str, float]:
+    """Per wheel, the RMS of ``est - true`` (rad, ``(N, 6)``) over ``mask`` (``(N, 6)``), degrees."""
+    return {
+        w: float(np.degrees(np.sqrt(np.mean((est[mask[:, i], i] - true[mask[:, i], i]) ** 2))))
+        for i, w in enumerate(WHEEL_NAMES)
+    }
+
+
+def _per_wheel_text(rows: dict[str, dict[str, float]], head=lambda r: "") -> str:
+    """``name<head>: wheel x°, ...; ...`` (``head(row)`` after each name)."""
+    return "; ".join(f"{n}{head(r)}: " + ", ".join(f"{w} {r[w]:.1f}°" for w in WHEEL_NAMES) for n, r in rows.items())
+
+
 def run_contact_angles(ctx: Context) -> ExperimentResult:
     """The footnote of Sect. 3: 3D-Odometry also computes the wheel-ground contact angles."""
     terrains = {"block 11.6 cm": Terrain.steps([0.116], [0.6], lengths=0.5)}
     if not ctx.quick:
         terrains["hills"] = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
     rows, within, exact, domain = {}, {}, {}, {}
+
+    def drive(terrain: Terrain, what: str, **rover: object) -> tuple:
+        log = require_sound(
+            Rover(terrain, seed=ctx.seed, **rover).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M),
+            f"contact angles over the {what}",
+        )
+        return (log, odometry.run_with_contacts(log, "3d").contact_angle, *true_contact_angles(log))
+
     for name, terrain in terrains.items():
         # the same drive with exact sensors: what the kinematics itself gets wrong
-        log = require_sound(
-            Rover(terrain, seed=ctx.seed, noise=SensorNoise.exact()).drive(
-                [(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M
-            ),
-            f"contact angles over the {name}, exact sensors",
-        )
-        est = odometry.run_with_contacts(log, "3d").contact_angle
-        true, valid = true_contact_angles(log)
-        exact[name] = {
-            w: float(np.degrees(np.sqrt(np.mean((est[valid[:, i], i] - true[valid[:, i], i]) ** 2))))
-            for i, w in enumerate(WHEEL_NAMES)
-        }
-        log = require_sound(
-            Rover(terrain, seed=ctx.seed).drive([(1.8, 0.0)], speed=0.1, timeout=80, run_out=RUN_OUT_M),
-            f"contact angles over the {name}",
-        )
-        est = odometry.run_with_contacts(log, "3d").contact_angle
-        true, valid = true_contact_angles(log)
+        _, est, true, valid = drive(terrain, f"{name}, exact sensors", noise=SensorNoise.exact())
+        exact[name] = _contact_rms_deg(est, true, valid)
+        log, est, true, valid = drive(terrain, name)
         # where the chassis is within its travel: the fork off its stops
         lo, hi = log.meta["joint_ranges"]["fork"]
         fork = log.diagnostics.fork_true
         free = (fork > lo + 0.01) & (fork < hi - 0.01)
-
-        def rms(mask: np.ndarray, i: int, est: np.ndarray = est, true: np.ndarray = true) -> float:
-            return float(np.degrees(np.sqrt(np.mean((est[mask, i] - true[mask, i]) ** 2))))
-
-        rows[name] = {w: rms(valid[:, i], i) for i, w in enumerate(WHEEL_NAMES)}
-        within[name] = {w: rms(valid[:, i] & free, i) for i, w in enumerate(WHEEL_NAMES)}
-        within[name]["fork_on_a_stop"] = float(1.0 - free.mean())
         holds = kinematics_holds(log) & free
-        domain[name] = {w: rms(valid[:, i] & holds, i) for i, w in enumerate(WHEEL_NAMES)}
-        domain[name]["share_of_the_run"] = float(holds.mean())
-    text = "; ".join(f"{n}: " + ", ".join(f"{w} {v:.1f}°" for w, v in r.items()) for n, r in rows.items())
-    text_free = "; ".join(
-        f"{n} (fork on a stop {r['fork_on_a_stop']:.0%} of the time): "
-        + ", ".join(f"{w} {r[w]:.1f}°" for w in WHEEL_NAMES)
-        for n, r in within.items()
-    )
-    text_exact = "; ".join(f"{n}: " + ", ".join(f"{w} {v:.1f}°" for w, v in r.items()) for n, r in exact.items())
-    text_domain = "; ".join(
-        f"{n} ({r['share_of_the_run']:.0%} of the run): " + ", ".join(f"{w} {r[w]:.1f}°" for w in WHEEL_NAMES)
-        for n, r in domain.items()
-    )
+        rows[name] = _contact_rms_deg(est, true, valid)
+        within[name] = {
+            **_contact_rms_deg(est, true, valid & free[:, None]),
+            "fork_on_a_stop": float(1.0 - free.mean()),
+        }
+        domain[name] = {**_contact_rms_deg(est, true, valid & holds[:, None]), "share_of_the_run": float(holds.mean())}
+    text, text_exact = _per_wheel_text(rows), _per_wheel_text(exact)
+    text_free = _per_wheel_text(within, lambda r: f" (fork on a stop {r['fork_on_a_stop']:.0%} of the time)")
+    text_domain = _per_wheel_text(domain, lambda r: f" ({r['share_of_the_run']:.0%} of the run)")
     return ExperimentResult(
         {
             "rms_deg": rows,
