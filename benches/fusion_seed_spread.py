@@ -100,25 +100,26 @@ def known_bias_goal_error_mm(log, odo) -> float:
     return goal_error_mm(fused.trajectory, truth)
 
 
-def still_bias_error(log) -> float:
-    """The fused z-gyro bias where the still start's alignment ends, less the simulator's bias
-    there (``log.meta["gyro_bias_at_first_motion"]``, which :func:`main` records), rad/s."""
-    fused = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odometry.run(log, "3d"))
+def still_bias_error(log, fused) -> float:
+    """The fused z-gyro bias where the still start's alignment ends (``fused``, the run of
+    :func:`errors_mm`), less the simulator's bias there (``log.meta["gyro_bias_at_first_motion"]``,
+    which :func:`main` records), rad/s."""
     k = int(np.searchsorted(fused.trajectory.t, fused.start["alignment"]["t_end"]))
     return float(fused.states[k, fusion.STATE["bg"]][2] - log.meta["gyro_bias_at_first_motion"][2])
 
 
-def errors_mm(log) -> tuple[float, float, float, float]:
+def errors_mm(log) -> tuple[tuple[float, float, float, float], fusion.FusionResult]:
     """(odometry, odometry with the true attitude, odometry + IMU, odometry + IMU with the gyro
-    bias known) at the goal, mm."""
+    bias known) at the goal, mm, and the odometry + IMU run."""
     odo = odometry.run(log, "3d")
     fused = fusion.run(log, ("imu", "inclinometer", "odometry"), odometry=odo)
-    return (
+    errors = (
         goal_error_mm(odo, log.truth),
         true_attitude_goal_error_mm(odo, log.truth),
         goal_error_mm(fused.trajectory, log.truth),
         known_bias_goal_error_mm(log, odo),
     )
+    return errors, fused
 
 
 def main() -> None:
@@ -146,14 +147,14 @@ def main() -> None:
             if not log.meta["completed"]:
                 print(f"  {name}: {log.meta['reason']} (left out)")
                 continue
-            e = errors_mm(log)
+            e, fused = errors_mm(log)
             is_worse = np.array(e[1:]) > e[0]
             worse += is_worse
             labels = ("true attitude", "fused", "bias known")
             flags = "".join(f"  {k} worse" for k, w in zip(labels, is_worse, strict=True) if w)
             still = ""
             if args.still_s > 0:
-                still_errors.append(still_bias_error(log))
+                still_errors.append(still_bias_error(log, fused))
                 still = f"  z bias at the first motion {still_errors[-1] * 1e3:+.3f} mrad/s"
             print(f"{name:24s} {e[0]:9.1f} {e[1]:9.1f} {e[2]:9.1f} {e[3]:10.1f}{flags}{still}")
             totals.append(e)
@@ -179,7 +180,7 @@ def main() -> None:
             if not log.meta["completed"]:
                 print(f"  {name}, seed {seed}: {log.meta['reason']} (left out)")
                 continue
-            rows.append(errors_mm(log))
+            rows.append(errors_mm(log)[0])
         r = np.array(rows)
         print(
             f"{name:16s} {r[:, 0].mean():8.1f} +- {r[:, 0].std():4.1f} {r[:, 1].mean():10.1f} +- {r[:, 1].std():4.1f}"
