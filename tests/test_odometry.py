@@ -336,6 +336,49 @@ def test_3d_odometry_on_random_ground_beats_the_standard_z_profile_within_twice_
     assert np.median(yaw_calibrated) < np.median(yaw)
 
 
+def test_the_true_motion_bound_follows_the_wheel_centres_path_and_holds_through_a_stall():
+    """contact_angles_from_true_motion on a made-up log: the body yawed 90° (its x axis is the
+    world's y), one wheel rolling 0.1 m/s along the flat, then up a 30° ramp, then spinning in
+    place (the rolling goes on, the centre does not move: the last angle is held), then rolling
+    back down the ramp (the ramp's angle again, not its reverse)."""
+    from solero.experiments.odometry import contact_angles_from_true_motion
+
+    t = np.arange(0, 4, 0.02)
+    speed, ramp = 0.1, np.radians(30)
+    travel = np.where(t < 1, speed * t, speed)  # along the flat, then along the ramp
+    up = np.clip(np.where(t < 2, t - 1, 1.0), 0, None) * speed - np.clip(t - 3, 0, None) * speed
+    centre = np.zeros((len(t), 6, 3))
+    centre[:, 0, 1] = travel + up * np.cos(ramp)  # world y: the body's forward
+    centre[:, 0, 2] = up * np.sin(ramp)
+    rolled = np.where(t < 2, speed * t, np.where(t < 3, speed * t, 0.3 - speed * (t - 3)))
+    wheel_angle = np.zeros((len(t), 6))
+    wheel_angle[:, 0] = rolled / 0.058
+    yaw = np.array([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)])  # w, x, y, z: 90° about z
+    poses = np.hstack([np.zeros((len(t), 3)), np.tile(yaw, (len(t), 1))])
+    log = solero.SensorLog(
+        {
+            "wheels": {"t": t, "centre": centre, "slip": np.zeros((len(t), 6)), "normal_force": np.ones((len(t), 6))},
+            "truth": {"t": t, "poses": poses},
+            "encoders": {"t": t, "wheel_angle": wheel_angle},
+        },
+        meta={"geometry": {"wheel_radius_m": 0.058}},
+    )
+    angle = np.degrees(contact_angles_from_true_motion(log)[:, 0])
+    for (t0, t1), expected in {(0.2, 0.98): 0.0, (1.1, 1.98): 30.0, (2.1, 3.0): 30.0, (3.1, 3.98): 30.0}.items():
+        sel = (t > t0) & (t < t1)
+        np.testing.assert_allclose(angle[sel], expected, atol=1e-6, err_msg=f"{t0}-{t1} s")
+
+
+def test_the_true_motion_bound_needs_the_simulators_wheel_centres():
+    from solero.experiments.odometry import contact_angles_from_true_motion
+
+    t = np.arange(0, 1, 0.02)
+    zeros = np.zeros((len(t), 6))
+    log = solero.SensorLog({"wheels": {"t": t, "slip": zeros, "normal_force": zeros}})
+    with pytest.raises(ValueError, match="wheel centres"):
+        contact_angles_from_true_motion(log)
+
+
 @pytest.fixture(scope="module")
 def contact_angles(tmp_path_factory):
     from solero.experiments import Context
@@ -350,8 +393,9 @@ def contact_angles(tmp_path_factory):
     strict=True,
     reason="issue #16's Must: contact angles within 5° RMS on the block and the hills; measured 12.7-20.5° "
     "(block) and 2.8-18.3° (hills) per wheel, their medians 0.4-3°: the top tenth of the samples carries "
-    "80-96 % of the squared error (a wheel stalled against a face, a landing after a drop, slip), and exact "
-    "sensors leave it as large (the next test)",
+    "80-96 % of the squared error (a wheel stalled against a face, a landing after a drop, slip), exact "
+    "sensors leave it as large (the next test), and on the block even the wheels' true motion gives 7.0-13.7° "
+    "(the bound of any kinematic estimate: test_the_block_s_contact_angles_are_beyond_any_estimate_from_the_wheels_motion)",
 )
 def test_contact_angles_are_within_5_degrees_rms_on_the_block_and_the_hills(contact_angles):
     worst = max(max(r.values()) for r in contact_angles["rms_deg"].values())
@@ -368,6 +412,19 @@ def test_contact_angle_errors_are_the_kinematics_not_the_sensors(contact_angles)
         ratio = np.mean(list(exact.values())) / np.mean(list(noisy.values()))
         print(f"{terrain}: exact / simulated sensors {ratio:.2f}")
         assert ratio > 0.8, (terrain, exact, noisy)
+
+
+def test_the_block_s_contact_angles_are_beyond_any_estimate_from_the_wheels_motion(contact_angles):
+    """The premise of the xfail above, for the block: a kinematic estimator's contact angle is the
+    direction of a wheel centre's motion, and even the simulator's true motion misses the 5° at
+    every wheel over the block (measured 7.0-13.7°: a wheel stalled against the face does not move,
+    a landing moves the wheel along no ground), while over the hills it meets it (1.6-3.1°: there
+    the information is in the motion, and 3D-Odometry's excess is its estimate of the motion while
+    the bogies hang in the air)."""
+    bound = contact_angles["rms_deg_from_the_true_motion"]
+    print(bound)
+    assert min(bound["block 11.6 cm"][w] for w in WHEEL_NAMES) > 5.0, bound
+    assert max(bound["hills"][w] for w in WHEEL_NAMES) <= 5.0, bound
 
 
 def test_contact_angles_are_within_5_degrees_where_the_kinematics_holds_on_the_hills(contact_angles):

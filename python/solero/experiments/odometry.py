@@ -307,6 +307,50 @@ def kinematics_holds(log) -> np.ndarray:
     return (w.normal_force > LOADED_N).all(axis=1) & (np.abs(w.slip) <= KINEMATICS_SLIP).all(axis=1)
 
 
+#: The rolling over which :func:`contact_angles_from_true_motion` takes a wheel centre's motion, m.
+TRUE_MOTION_STEP_M = 0.002
+#: How far the centre's motion over that rolling may differ from it (a fraction of the rolling)
+#: for the motion to be the wheel's path; beyond it the wheel slips or is stalled and the last
+#: angle is held.
+TRUE_MOTION_TOLERANCE = 0.5
+
+
+def contact_angles_from_true_motion(log) -> np.ndarray:
+    """The contact angles ``(N, 6)`` (rad, the convention of the estimate) that the wheels' motion
+    gives where it is known exactly: every angle a kinematic estimator such as 3D-Odometry can
+    report is the direction of a wheel centre's motion (a wheel rolling on rigid ground moves along
+    its tangent), so this is the bound of any such estimator on a simulator log.
+
+    Per wheel, causally: each time the wheel has rolled :data:`TRUE_MOTION_STEP_M` (encoders), the
+    simulator's true centre displacement since the last such time, in the body's x-z plane at the
+    sample, is the ground's tangent, where its length is the rolling's within
+    :data:`TRUE_MOTION_TOLERANCE`; otherwise (a wheel spinning against a face, slipping, or in the
+    air) the last angle is held. Needs the simulator's wheel centres (``log.wheels.centre``)."""
+    w = log.wheels
+    if "centre" not in w:
+        raise ValueError(
+            "log: expected the simulator's wheel centres (log.wheels.centre, world frame); this log has none"
+        )
+    centre = np.asarray(w.centre, dtype=float)
+    body_from_world = np.transpose(log.truth.interpolate(w.t).rotation_matrices(), (0, 2, 1))
+    enc = log.encoders
+    radius = log.meta["geometry"]["wheel_radius_m"]
+    rolled = np.stack([np.interp(w.t, enc.t, a) for a in np.asarray(enc.wheel_angle).T], axis=1) * radius
+    angles = np.zeros(centre.shape[:2])
+    for wheel in range(centre.shape[1]):
+        anchor, angle = 0, 0.0
+        for k in range(len(w.t)):
+            rolling = rolled[k, wheel] - rolled[anchor, wheel]
+            if abs(rolling) >= TRUE_MOTION_STEP_M:
+                motion = body_from_world[k] @ (centre[k, wheel] - centre[anchor, wheel])
+                if abs(np.linalg.norm(motion) - abs(rolling)) <= TRUE_MOTION_TOLERANCE * abs(rolling):
+                    x, z = np.sign(rolling) * motion[[0, 2]]
+                    angle = float(np.arctan2(z, x))
+                anchor = k
+            angles[k, wheel] = angle
+    return angles
+
+
 def _contact_rms_deg(est: np.ndarray, true: np.ndarray, mask: np.ndarray) -> dict[str, float]:
     """Per wheel, the RMS of ``est - true`` (rad, ``(N, 6)``) over ``mask`` (``(N, 6)``), degrees."""
     return {
@@ -325,7 +369,7 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
     terrains = {"block 11.6 cm": Terrain.steps([0.116], [0.6], lengths=0.5)}
     if not ctx.quick:
         terrains["hills"] = Terrain.hills(seed=ctx.seed + 4, amplitude=0.05, wavelength=0.8, size=6.0)
-    rows, within, exact, domain = {}, {}, {}, {}
+    rows, within, exact, domain, motion = {}, {}, {}, {}, {}
 
     def drive(terrain: Terrain, what: str, **rover: object) -> tuple:
         log = require_sound(
@@ -345,6 +389,7 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         free = (fork > lo + 0.01) & (fork < hi - 0.01)
         holds = kinematics_holds(log) & free
         rows[name] = _contact_rms_deg(est, true, valid)
+        motion[name] = _contact_rms_deg(contact_angles_from_true_motion(log), true, valid)
         within[name] = {
             **_contact_rms_deg(est, true, valid & free[:, None]),
             "fork_on_a_stop": float(1.0 - free.mean()),
@@ -353,12 +398,14 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
     text, text_exact = _per_wheel_text(rows), _per_wheel_text(exact)
     text_free = _per_wheel_text(within, lambda r: f" (fork on a stop {r['fork_on_a_stop']:.0%} of the time)")
     text_domain = _per_wheel_text(domain, lambda r: f" ({r['share_of_the_run']:.0%} of the run)")
+    text_motion = _per_wheel_text(motion)
     return ExperimentResult(
         {
             "rms_deg": rows,
             "rms_deg_fork_off_its_stops": within,
             "rms_deg_exact_sensors": exact,
             "rms_deg_where_the_kinematics_holds": domain,
+            "rms_deg_from_the_true_motion": motion,
         },
         [],
         [],
@@ -366,7 +413,10 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         f"With the fork off its stops as well: {text_free}. The same drives with exact sensors (no noise, "
         f"bias or quantisation; what 3D-Odometry's no-slip kinematics itself gets wrong at faces, landings and "
         f"slip): {text_exact}. Where the kinematics' premises hold (all six wheels loaded, none slipping more "
-        f"than {KINEMATICS_SLIP:.0%}, the fork off its stops): {text_domain}.",
+        f"than {KINEMATICS_SLIP:.0%}, the fork off its stops): {text_domain}. The bound of any estimate from the "
+        f"wheels' motion (each wheel centre's true motion over every {TRUE_MOTION_STEP_M * 1e3:.0f} mm of rolling, "
+        f"held where it differs from the rolling by over {TRUE_MOTION_TOLERANCE:.0%}; what 3D-Odometry would give "
+        f"if it knew every wheel's motion exactly): {text_motion}.",
     )
 
 

@@ -560,7 +560,9 @@ class Rover:
 
     def _wheel_contacts(self) -> dict[str, np.ndarray]:
         """Per wheel: normal force (N, the sum over its contacts), whether it touches the ground,
-        the contact point and the contact normal (terrain to wheel, world frame), and slip.
+        the contact point and the contact normal (terrain to wheel, world frame), slip, and the
+        wheel's centre (world frame, m: the truth a contact-angle estimate from the wheels' motion
+        is measured against).
 
         A wheel is *in contact* when it touches the ground: MuJoCo reports a contact between the
         two, or their distance is at most :data:`TOUCH_M`, whatever the force at that instant. A
@@ -611,6 +613,7 @@ class Rover:
             "contact_point": point,
             "contact_normal": normal,
             "contact_spread": spread,
+            "centre": d.xpos[body].copy(),
         }
 
     def _loop_errors(self) -> tuple[float, float]:
