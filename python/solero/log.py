@@ -15,7 +15,11 @@ stream           fields (shape per sample, unit)
 ``inclinometer`` ``roll`` () rad; ``pitch`` () rad (gravity-referenced attitude of the body)
 ``stereo``       ``left``, ``right`` (H, W) uint8: rectified grey images
 ``truth``        ``poses`` (7,): ``world_from_body`` as ``x y z qw qx qy qz`` (simulator or mocap)
-``wheels``       ``slip`` (6,) (longitudinal slip ratio); ``normal_force`` (6,) N (simulator only)
+``wheels``       ``slip`` (6,) (longitudinal slip ratio); ``normal_force`` (6,) N (simulator only).
+                 The simulator adds ``in_contact`` (6,) bool, ``contact_point`` and
+                 ``contact_normal`` (6, 3) (world frame, the normal terrain to wheel; zero where
+                 unknown), ``contact_spread`` (6,) rad (how far apart a wheel's contact normals
+                 are) and ``centre`` (6, 3) m (each wheel's centre, world frame)
 ``commands``     ``speed`` () m/s: the commanded speed of O along body x; ``curvature`` () 1/m: the
                  commanded path curvature (positive turns left): what the rover was told to do (its
                  navigation's command), at the control rate. The simulator adds the controller's
