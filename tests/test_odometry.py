@@ -427,6 +427,19 @@ def test_the_block_s_contact_angles_are_beyond_any_estimate_from_the_wheels_moti
     assert max(bound["hills"][w] for w in WHEEL_NAMES) <= 5.0, bound
 
 
+def test_contact_angles_meet_5_degrees_on_most_other_hills(contact_angles):
+    """Over hills the experiment was not built on (the full-3D experiment's five other seeds, the
+    same straight path), 3D-Odometry's contact angles are within 5° RMS at every wheel on most:
+    the median over the runs of the worst wheel is at most 5° (measured 3.8-5.9° worst wheel, median
+    4.1°; the experiment's own hills, 18.3°, is the family's outlier: the stretch where the rover
+    hangs on its front and rear wheels with the fork on its lower stop)."""
+    others = contact_angles["other_hills"]
+    assert len(others) == 5
+    worst = [max(r["rms_deg"].values()) for r in others]
+    print("worst wheel per other hills:", [f"{w:.1f}" for w in worst])
+    assert np.median(worst) <= 5.0, others
+
+
 def test_contact_angles_are_within_5_degrees_where_the_kinematics_holds_on_the_hills(contact_angles):
     """Where 3D-Odometry's premises hold (six wheels loaded, none slipping over 5 %, the fork off
     its stops) its contact angles meet the 5° over the hills (measured 2.2-4.6° per wheel, over

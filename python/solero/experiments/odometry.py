@@ -395,6 +395,27 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
             "fork_on_a_stop": float(1.0 - free.mean()),
         }
         domain[name] = {**_contact_rms_deg(est, true, valid & holds[:, None]), "share_of_the_run": float(holds.mean())}
+    # hills the experiment was not built on: the full-3D experiment's other hills, on this path
+    others = []
+    for seed in range(ctx.seed + 5, ctx.seed + 5 + (0 if ctx.quick else FULL_3D_OTHER_TERRAINS)):
+        terrain = Terrain.hills(seed=seed, amplitude=0.05, wavelength=0.8, size=6.0)
+        log, est, true, valid = drive(terrain, f"hills of seed {seed}")
+        lo, hi = log.meta["joint_ranges"]["fork"]
+        fork = log.diagnostics.fork_true
+        others.append(
+            {
+                "terrain_seed": seed,
+                "rms_deg": _contact_rms_deg(est, true, valid),
+                "rms_deg_from_the_true_motion": _contact_rms_deg(contact_angles_from_true_motion(log), true, valid),
+                "fork_on_a_stop": float(np.mean((fork <= lo + 0.01) | (fork >= hi - 0.01))),
+            }
+        )
+    text_others = "; ".join(
+        f"seed {r['terrain_seed']}: {min(r['rms_deg'].values()):.1f}-{max(r['rms_deg'].values()):.1f}° "
+        f"(true motion {max(r['rms_deg_from_the_true_motion'].values()):.1f}° at most, fork on a stop "
+        f"{r['fork_on_a_stop']:.0%})"
+        for r in others
+    )
     text, text_exact = _per_wheel_text(rows), _per_wheel_text(exact)
     text_free = _per_wheel_text(within, lambda r: f" (fork on a stop {r['fork_on_a_stop']:.0%} of the time)")
     text_domain = _per_wheel_text(domain, lambda r: f" ({r['share_of_the_run']:.0%} of the run)")
@@ -406,6 +427,7 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
             "rms_deg_exact_sensors": exact,
             "rms_deg_where_the_kinematics_holds": domain,
             "rms_deg_from_the_true_motion": motion,
+            "other_hills": others,
         },
         [],
         [],
@@ -416,7 +438,8 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         f"than {KINEMATICS_SLIP:.0%}, the fork off its stops): {text_domain}. The bound of any estimate from the "
         f"wheels' motion (each wheel centre's true motion over every {TRUE_MOTION_STEP_M * 1e3:.0f} mm of rolling, "
         f"held where it differs from the rolling by over {TRUE_MOTION_TOLERANCE:.0%}; what 3D-Odometry would give "
-        f"if it knew every wheel's motion exactly): {text_motion}.",
+        f"if it knew every wheel's motion exactly): {text_motion}."
+        + (f" Over {len(others)} other hills (same path and amplitude), per wheel: {text_others}." if others else ""),
     )
 
 
