@@ -336,40 +336,45 @@ def test_3d_odometry_on_random_ground_beats_the_standard_z_profile_within_twice_
     assert np.median(yaw_calibrated) < np.median(yaw)
 
 
-def test_the_true_motion_bound_follows_the_wheel_centres_path_and_holds_through_a_stall():
+def test_the_true_motion_reference_follows_the_wheel_centres_path_and_holds_through_a_stall():
     """contact_angles_from_true_motion on a made-up log: the body yawed 90° (its x axis is the
-    world's y), one wheel rolling 0.1 m/s along the flat, then up a 30° ramp, then spinning in
-    place (the rolling goes on, the centre does not move: the last angle is held), then rolling
-    back down the ramp (the ramp's angle again, not its reverse)."""
+    world's y) and pitched 10° nose up, one wheel rolling 0.07 m/s along the flat, then up a 30°
+    ramp, then spinning in place (the rolling goes on, the centre does not move: the last angle is
+    held), then rolling back down the ramp. The angles are against the body's x axis: -10° on the
+    flat, 20° on the ramp (not its reverse when rolling back); the wheels that do not move stay 0."""
+    from solero import _core
     from solero.experiments.odometry import contact_angles_from_true_motion
 
     t = np.arange(0, 4, 0.02)
-    speed, ramp = 0.1, np.radians(30)
+    speed, ramp, pitch = 0.07, np.radians(30), np.radians(10)
     travel = np.where(t < 1, speed * t, speed)  # along the flat, then along the ramp
     up = np.clip(np.where(t < 2, t - 1, 1.0), 0, None) * speed - np.clip(t - 3, 0, None) * speed
     centre = np.zeros((len(t), 6, 3))
     centre[:, 0, 1] = travel + up * np.cos(ramp)  # world y: the body's forward
     centre[:, 0, 2] = up * np.sin(ramp)
-    rolled = np.where(t < 2, speed * t, np.where(t < 3, speed * t, 0.3 - speed * (t - 3)))
+    rolled = np.where(t < 3, speed * t, speed * (6 - t))  # on through the stall, then back
     wheel_angle = np.zeros((len(t), 6))
     wheel_angle[:, 0] = rolled / 0.058
-    yaw = np.array([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)])  # w, x, y, z: 90° about z
-    poses = np.hstack([np.zeros((len(t), 3)), np.tile(yaw, (len(t), 1))])
+    # z-y-x Euler: yaw 90°, pitch -10° (a rotation about +y by -10° lifts the nose)
+    quat = _core.quat_from_euler_zyx(np.array([[0.0, -pitch, np.pi / 2]]))[0]
+    poses = np.hstack([np.zeros((len(t), 3)), np.tile(quat, (len(t), 1))])
+    zeros = np.zeros((len(t), 6))
     log = solero.SensorLog(
         {
-            "wheels": {"t": t, "centre": centre, "slip": np.zeros((len(t), 6)), "normal_force": np.ones((len(t), 6))},
+            "wheels": {"t": t, "centre": centre, "slip": zeros, "normal_force": zeros + 1},
             "truth": {"t": t, "poses": poses},
             "encoders": {"t": t, "wheel_angle": wheel_angle},
         },
         meta={"geometry": {"wheel_radius_m": 0.058}},
     )
-    angle = np.degrees(contact_angles_from_true_motion(log)[:, 0])
-    for (t0, t1), expected in {(0.2, 0.98): 0.0, (1.1, 1.98): 30.0, (2.1, 3.0): 30.0, (3.1, 3.98): 30.0}.items():
+    angles = np.degrees(contact_angles_from_true_motion(log))
+    for (t0, t1), expected in {(0.2, 0.98): -10.0, (1.1, 1.98): 20.0, (2.1, 3.0): 20.0, (3.1, 3.98): 20.0}.items():
         sel = (t > t0) & (t < t1)
-        np.testing.assert_allclose(angle[sel], expected, atol=1e-6, err_msg=f"{t0}-{t1} s")
+        np.testing.assert_allclose(angles[sel, 0], expected, atol=1e-6, err_msg=f"{t0}-{t1} s")
+    np.testing.assert_array_equal(angles[:, 1:], 0.0)
 
 
-def test_the_true_motion_bound_needs_the_simulators_wheel_centres():
+def test_the_true_motion_reference_needs_the_simulators_wheel_centres():
     from solero.experiments.odometry import contact_angles_from_true_motion
 
     t = np.arange(0, 1, 0.02)
@@ -391,11 +396,11 @@ def contact_angles(tmp_path_factory):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue #16's Must: contact angles within 5° RMS on the block and the hills; measured 12.7-20.5° "
-    "(block) and 2.8-18.3° (hills) per wheel, their medians 0.4-3°: the top tenth of the samples carries "
-    "80-96 % of the squared error (a wheel stalled against a face, a landing after a drop, slip), exact "
+    reason="issue #16's Must: contact angles within 5° RMS on the block and the hills; measured 12.7-17.1° "
+    "(block) and 2.8-15.3° (hills) per wheel, their medians 0.4-3.1°: the top tenth of the samples carries "
+    "69-96 % of the squared error (a wheel stalled against a face, a landing after a drop, slip), exact "
     "sensors leave it as large (the next test), and on the block even the wheels' true motion gives 7.0-13.7° "
-    "(the bound of any kinematic estimate: test_the_block_s_contact_angles_are_beyond_any_estimate_from_the_wheels_motion)",
+    "(test_the_block_s_contact_angles_are_beyond_the_wheels_true_motion)",
 )
 def test_contact_angles_are_within_5_degrees_rms_on_the_block_and_the_hills(contact_angles):
     worst = max(max(r.values()) for r in contact_angles["rms_deg"].values())
@@ -404,7 +409,7 @@ def test_contact_angles_are_within_5_degrees_rms_on_the_block_and_the_hills(cont
 
 def test_contact_angle_errors_are_the_kinematics_not_the_sensors(contact_angles):
     """The premise of the xfail above: with exact sensors the contact angles are about as wrong
-    (measured: the mean over the wheels 15.5° against 15.9° on the block, 8.3° against 9.2° on the
+    (measured: the mean over the wheels 14.5° against 14.9° on the block, 8.9° against 9.1° on the
     hills), so it is 3D-Odometry's no-slip kinematics at faces, landings and slip, not noise, that
     the 5° would have to overcome."""
     for terrain, noisy in contact_angles["rms_deg"].items():
@@ -414,25 +419,24 @@ def test_contact_angle_errors_are_the_kinematics_not_the_sensors(contact_angles)
         assert ratio > 0.8, (terrain, exact, noisy)
 
 
-def test_the_block_s_contact_angles_are_beyond_any_estimate_from_the_wheels_motion(contact_angles):
-    """The premise of the xfail above, for the block: a kinematic estimator's contact angle is the
-    direction of a wheel centre's motion, and even the simulator's true motion misses the 5° at
-    every wheel over the block (measured 7.0-13.7°: a wheel stalled against the face does not move,
-    a landing moves the wheel along no ground), while over the hills it meets it (1.6-3.1°: there
-    the information is in the motion, and 3D-Odometry's excess is its estimate of the motion while
-    the bogies hang in the air)."""
-    bound = contact_angles["rms_deg_from_the_true_motion"]
-    print(bound)
-    assert min(bound["block 11.6 cm"][w] for w in WHEEL_NAMES) > 5.0, bound
-    assert max(bound["hills"][w] for w in WHEEL_NAMES) <= 5.0, bound
+def test_the_block_s_contact_angles_are_beyond_the_wheels_true_motion(contact_angles):
+    """The premise of the xfail above, for the block: 3D-Odometry's contact angle is the direction
+    of a wheel centre's motion, and even the simulator's true motion misses the 5° at every wheel
+    over the block (measured 7.0-13.7°: a wheel stalled against the face does not move, a landing
+    moves the wheel along no ground), while over the hills it meets it (1.6-3.1°: there the
+    information is in the motion)."""
+    reference = contact_angles["rms_deg_from_the_true_motion"]
+    print(reference)
+    assert min(reference["block 11.6 cm"][w] for w in WHEEL_NAMES) > 5.0, reference
+    assert max(reference["hills"][w] for w in WHEEL_NAMES) <= 5.0, reference
 
 
 def test_contact_angles_meet_5_degrees_on_most_other_hills(contact_angles):
     """Over hills the experiment was not built on (the full-3D experiment's five other seeds, the
     same straight path), 3D-Odometry's contact angles are within 5° RMS at every wheel on most:
     the median over the runs of the worst wheel is at most 5° (measured 3.8-5.9° worst wheel, median
-    4.1°; the experiment's own hills, 18.3°, is the family's outlier: the stretch where the rover
-    hangs on its front and rear wheels with the fork on its lower stop)."""
+    4.1°; the experiment's own hills, 15.3°, is the family's outlier: its error is in a stretch
+    where the rover rests on its front and rear wheels with the four bogie wheels in the air)."""
     others = contact_angles["other_hills"]
     assert len(others) == 5
     worst = [max(r["rms_deg"].values()) for r in others]

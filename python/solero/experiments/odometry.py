@@ -317,15 +317,17 @@ TRUE_MOTION_TOLERANCE = 0.5
 
 def contact_angles_from_true_motion(log) -> np.ndarray:
     """The contact angles ``(N, 6)`` (rad, the convention of the estimate) that the wheels' motion
-    gives where it is known exactly: every angle a kinematic estimator such as 3D-Odometry can
-    report is the direction of a wheel centre's motion (a wheel rolling on rigid ground moves along
-    its tangent), so this is the bound of any such estimator on a simulator log.
+    gives where it is known exactly: the reference for a kinematic estimator such as 3D-Odometry,
+    whose angle is the direction of a wheel centre's motion (a wheel rolling on rigid ground moves
+    along its tangent). It is one rule, not a proven limit: another step or tolerance, or a rule
+    that reads more than the motion (a stall taken for a face), can do better or worse.
 
     Per wheel, causally: each time the wheel has rolled :data:`TRUE_MOTION_STEP_M` (encoders), the
     simulator's true centre displacement since the last such time, in the body's x-z plane at the
     sample, is the ground's tangent, where its length is the rolling's within
     :data:`TRUE_MOTION_TOLERANCE`; otherwise (a wheel spinning against a face, slipping, or in the
-    air) the last angle is held. Needs the simulator's wheel centres (``log.wheels.centre``)."""
+    air) the last angle is held; before a wheel's first such step it is 0 (level). Needs the
+    simulator's wheel centres (``log.wheels.centre``) and a truth that spans the wheels' times."""
     w = log.wheels
     if "centre" not in w:
         raise ValueError(
@@ -435,10 +437,10 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         f"With the fork off its stops as well: {text_free}. The same drives with exact sensors (no noise, "
         f"bias or quantisation; what 3D-Odometry's no-slip kinematics itself gets wrong at faces, landings and "
         f"slip): {text_exact}. Where the kinematics' premises hold (all six wheels loaded, none slipping more "
-        f"than {KINEMATICS_SLIP:.0%}, the fork off its stops): {text_domain}. The bound of any estimate from the "
-        f"wheels' motion (each wheel centre's true motion over every {TRUE_MOTION_STEP_M * 1e3:.0f} mm of rolling, "
-        f"held where it differs from the rolling by over {TRUE_MOTION_TOLERANCE:.0%}; what 3D-Odometry would give "
-        f"if it knew every wheel's motion exactly): {text_motion}."
+        f"than {KINEMATICS_SLIP:.0%}, the fork off its stops): {text_domain}. The angles from the wheels' "
+        f"true motion (each wheel centre's true motion over every {TRUE_MOTION_STEP_M * 1e3:.0f} mm of rolling, "
+        f"held where it differs from the rolling by over {TRUE_MOTION_TOLERANCE:.0%}; about what 3D-Odometry would "
+        f"give if it knew every wheel's motion exactly): {text_motion}."
         + (f" Over {len(others)} other hills (same path and amplitude), per wheel: {text_others}." if others else ""),
     )
 
