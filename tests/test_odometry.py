@@ -396,9 +396,9 @@ def contact_angles(tmp_path_factory):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue #16's Must: contact angles within 5° RMS on the block and the hills; measured 12.7-17.1° "
-    "(block) and 2.8-15.3° (hills) per wheel, their medians 0.4-3.1°: the top tenth of the samples carries "
-    "69-96 % of the squared error (a wheel stalled against a face, a landing after a drop, slip), exact "
+    reason="issue #16's Must: contact angles within 5° RMS on the block and the hills; measured 12.7-20.5° "
+    "(block) and 2.8-18.3° (hills) per wheel, their medians 0.4-3°: the top tenth of the samples carries "
+    "80-96 % of the squared error (a wheel stalled against a face, a landing after a drop, slip), exact "
     "sensors leave it as large (the next test), and on the block even the wheels' true motion gives 7.0-13.7° "
     "(test_the_block_s_contact_angles_are_beyond_the_wheels_true_motion)",
 )
@@ -409,7 +409,7 @@ def test_contact_angles_are_within_5_degrees_rms_on_the_block_and_the_hills(cont
 
 def test_contact_angle_errors_are_the_kinematics_not_the_sensors(contact_angles):
     """The premise of the xfail above: with exact sensors the contact angles are about as wrong
-    (measured: the mean over the wheels 14.5° against 14.9° on the block, 8.9° against 9.1° on the
+    (measured: the mean over the wheels 15.5° against 15.9° on the block, 8.3° against 9.2° on the
     hills), so it is 3D-Odometry's no-slip kinematics at faces, landings and slip, not noise, that
     the 5° would have to overcome."""
     for terrain, noisy in contact_angles["rms_deg"].items():
@@ -435,7 +435,7 @@ def test_contact_angles_meet_5_degrees_on_most_other_hills(contact_angles):
     """Over hills the experiment was not built on (the full-3D experiment's five other seeds, the
     same straight path), 3D-Odometry's contact angles are within 5° RMS at every wheel on most:
     the median over the runs of the worst wheel is at most 5° (measured 3.8-5.9° worst wheel, median
-    4.1°; the experiment's own hills, 15.3°, is the family's outlier: its error is in a stretch
+    4.1°; the experiment's own hills, 18.3°, is the family's outlier: its error is in a stretch
     where the rover rests on its front and rear wheels with the four bogie wheels in the air)."""
     others = contact_angles["other_hills"]
     assert len(others) == 5

@@ -157,31 +157,6 @@ fn pitching_on_a_side_slope_without_turning_changes_the_euler_heading_only_as_th
 }
 
 /// 100 cycles of a stall: the four bogie wheels spin (the left ones faster) while the front and
-#[test]
-fn a_bogie_wheel_dropping_off_an_edge_turns_its_link_about_the_wheel_on_the_ground() {
-    // Both bogies' rear wheels fall 6 cm off an edge in 20 cycles, spinning at 1 mm per cycle as
-    // every wheel rolls, while the front wheels roll 1 mm per cycle on flat ground and the body
-    // stays level: the links turn about their front wheels and their midpoints, and O with them,
-    // drop by 3 cm. The rear wheels' rolling cannot explain a 3 mm fall per cycle; taking the
-    // two wheels' mean instead (a fall read as rolling) leaves O near its height.
-    let g = shrimp();
-    let r = g.wheel_radius_m;
-    let ll = (g.wheel_positions[1] - g.wheel_positions[3]).norm();
-    let (h, n) = (0.06, 20);
-    let readings: Vec<Reading> = (0..=n + 20)
-        .map(|k| {
-            let fallen = h * (k.min(n) as f64) / n as f64;
-            // the link's elevation, front up positive, is -(pitch + bogie angle)
-            let q = -(fallen / ll).asin();
-            reading(k as f64 * 0.02, k as f64 * 1e-3 / r, [q; 2], 0.0)
-        })
-        .collect();
-    let steps = run(&g, OdometrySettings::default(), Pose::identity(), &readings).unwrap();
-    let z = steps.last().unwrap().pose.translation.vector.z;
-    eprintln!("O after the fall: z {z:.4} m (truth {:.4})", -0.5 * h);
-    assert!((z + 0.5 * h).abs() < 0.1 * h, "z {z}");
-}
-
 /// rear wheels roll 1 mm per cycle; the body pitches by `pitch(k)` at cycle `k`, its bogie links
 /// level.
 fn spinning_stall(g: &RoverGeometry, pitch: impl Fn(f64) -> f64) -> Vec<Reading> {

@@ -5,12 +5,6 @@
 //! rover centre O, `[x, y, z]`, and the change of heading; roll and pitch come from the
 //! inclinometer. The wheel-centre motions also give every wheel's ground contact angle.
 //!
-//! A bogie wheel off the ground: where the link's measured rotation, with the other wheel rolling
-//! along its ground, asks one wheel to move down across the link farther than it rolled, it is
-//! falling (a rear bogie wheel dropping off an edge) and the link turns about the other wheel. The
-//! two wheels' mean read such a fall as rolling: 34 against the standard method's 35 mm of z RMS
-//! over the 13 cm block, 13 mm with the rule.
-//!
 //! Slip check by redundancy: where the bogies' forward motion exceeds `bogie_slip_ratio` times the
 //! front and rear wheels' (a stall with the bogie wheels spinning), the step's motion is scaled
 //! to the front and rear wheels' and its heading change taken from the steered wheels.
@@ -23,10 +17,6 @@ use nalgebra::{Matrix3, Vector3};
 
 /// The slip check's allowance on top of `bogie_slip_ratio`, m per step.
 const BOGIE_EXCESS_FLOOR_M: f64 = 5e-4;
-/// A bogie wheel is taken as falling where its link's rotation asks it to move down across the
-/// link by more than this fraction beyond its rolling, plus the floor (m).
-const FREE_WHEEL_TOLERANCE: f64 = 0.05;
-const FREE_WHEEL_FLOOR_M: f64 = 5e-4;
 /// The fraction of its rolling that the rear wheel's centre must move for its motion to be taken
 /// as its path (its contact angle); below it the track's ground is taken. On the contact-angle
 /// experiment's runs 0.9 gave 15.4 and 7.8° RMS under the rear wheel (block, hills), the track
@@ -86,34 +76,10 @@ impl Odometry {
             // over the 5 cm block.
             let var_r = (d[rear] * a_rear.cos()).powi(2) * cov[(0, 0)] + ROLLING_FLOOR_M.powi(2);
             let var_f = (d[front] * a_front.cos()).powi(2) * cov[(1, 1)] + ROLLING_FLOOR_M.powi(2);
-            let weighted = ((s_rear + 0.5 * kk) / var_r + (s_front - 0.5 * kk) / var_f)
+            let mid = ((s_rear + 0.5 * kk) / var_r + (s_front - 0.5 * kk) / var_f)
                 / (1.0 / var_r + 1.0 / var_f);
-            // A wheel cannot move farther than it rolls while it rolls on the ground: where the
-            // measured rotation, with the other wheel rolling along its ground, asks it to move
-            // down across the link by more than it rolled, it is falling (a rear bogie wheel
-            // dropping off an edge) and the link turns about the other wheel. (Nothing lifts a
-            // wheel faster than it rolls up a face: an upward excess is no such case.)
-            let beyond = |across: f64, rolled: f64| {
-                -across > (1.0 + FREE_WHEEL_TOLERANCE) * rolled.abs() + FREE_WHEEL_FLOOR_M
-            };
-            let rear_free = beyond(s_front - kk, d[rear]);
-            let front_free = beyond(s_rear + kk, d[front]);
-            let (mid, c2) = match (rear_free, front_free) {
-                (true, false) => {
-                    let sf = s_front;
-                    (sf - 0.5 * kk, d[front] * d[front] - sf * sf)
-                }
-                (false, true) => {
-                    let sr = s_rear;
-                    (sr + 0.5 * kk, d[rear] * d[rear] - sr * sr)
-                }
-                _ => {
-                    let (sr, sf) = (weighted - 0.5 * kk, weighted + 0.5 * kk);
-                    let c2 =
-                        0.5 * ((d[rear] * d[rear] - sr * sr) + (d[front] * d[front] - sf * sf));
-                    (weighted, c2)
-                }
-            };
+            let (sr, sf) = (mid - 0.5 * kk, mid + 0.5 * kk);
+            let c2 = 0.5 * ((d[rear] * d[rear] - sr * sr) + (d[front] * d[front] - sf * sf));
             let sign = if d[rear] + d[front] < 0.0 { -1.0 } else { 1.0 };
             let along = sign * c2.max(0.0).sqrt();
             // Link direction and its upward normal in the body x-z plane (beam turned by q about +y).
