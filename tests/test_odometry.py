@@ -379,9 +379,13 @@ def test_the_true_motion_reference_needs_the_simulators_wheel_centres():
 
     t = np.arange(0, 1, 0.02)
     zeros = np.zeros((len(t), 6))
-    log = solero.SensorLog({"wheels": {"t": t, "slip": zeros, "normal_force": zeros}})
-    with pytest.raises(ValueError, match="wheel centres"):
-        contact_angles_from_true_motion(log)
+    wheels = {"t": t, "slip": zeros, "normal_force": zeros}
+    with pytest.raises(InputError, match="needs a 'truth' stream"):
+        contact_angles_from_true_motion(solero.SensorLog({"wheels": wheels}))
+    poses = np.tile([0, 0, 0, 1.0, 0, 0, 0], (len(t), 1))
+    streams = {"wheels": wheels, "truth": {"t": t, "poses": poses}, "encoders": {"t": t, "wheel_angle": zeros}}
+    with pytest.raises(InputError, match="wheel centres"):
+        contact_angles_from_true_motion(solero.SensorLog(streams))
 
 
 @pytest.fixture(scope="module")

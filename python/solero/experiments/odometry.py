@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .. import WHEEL_NAMES, odometry
+from .. import WHEEL_NAMES, InputError, odometry
 from .. import evaluate as ev
 from ..sim import Rover, SensorNoise, Terrain, contact_report
 from . import ClaimResult, Context, Experiment, ExperimentResult, register, require_sound
@@ -328,9 +328,14 @@ def contact_angles_from_true_motion(log) -> np.ndarray:
     :data:`TRUE_MOTION_TOLERANCE`; otherwise (a wheel spinning against a face, slipping, or in the
     air) the last angle is held; before a wheel's first such step it is 0 (level). Needs the
     simulator's wheel centres (``log.wheels.centre``) and a truth that spans the wheels' times."""
+    for stream in ("wheels", "truth", "encoders"):
+        if stream not in log:
+            raise InputError(
+                f"log: the true-motion reference needs a {stream!r} stream; the log has {list(log.streams)}"
+            )
     w = log.wheels
     if "centre" not in w:
-        raise ValueError(
+        raise InputError(
             "log: expected the simulator's wheel centres (log.wheels.centre, world frame); this log has none"
         )
     centre = np.asarray(w.centre, dtype=float)
