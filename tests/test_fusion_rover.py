@@ -163,6 +163,39 @@ def test_the_velocitys_turn_matches_the_reference(gyro_input):
     assert abs(np.linalg.norm(v[:2]) - 0.2) < 0.05
 
 
+def _vertical_velocity_after_impulse(pulse_m_s2, **params) -> float:
+    """A filter at rest fed 100 Hz IMU samples (no constraints), with ``pulse_m_s2`` added to the
+    vertical specific force of consecutive samples from t = 2 s; its vertical velocity 0.5 s later."""
+    p = _core.FilterParams(zero_velocity=False, nonholonomic=False, **params)
+    P0 = np.eye(30) * 1e-6
+    P0[F.STATE["v"], F.STATE["v"]] = np.eye(3) * 1e-4
+    f = _core.RoverFilter(0.0, np.zeros(30), P0, p)
+    for k in range(250):
+        accel = np.array([0.0, 0.0, 9.81])
+        if 200 <= k < 200 + len(pulse_m_s2):
+            accel[2] += pulse_m_s2[k - 200]
+        f.update_imu(round((k + 1) * 0.01, 6), np.zeros(3), accel)
+    return float(f.x[F.STATE["v"]][2])
+
+
+@pytest.mark.parametrize("tau", [0.05, 0.3])
+def test_an_impulse_s_delta_v_is_taken_whole_by_the_acceleration_state(tau):
+    """The accelerometer as a measurement of the Gauss-Markov acceleration state loses nothing of a
+    landing's impulse: one sample of +20 m/s² (0.2 m/s over its 10 ms), or four adding to 0.384 m/s
+    (the 11.6 cm block's landing), leave the vertical velocity at their delta-v to 1 mm/s. With
+    the accelerometer noise read from the window's variance, which then contains the impulse, the
+    filter takes less: measured 28 and 53 % with the simulated SOLERO's time constant (0.05 s), 49
+    and 85 % with the default (0.3 s). That is where a hard landing's velocity goes (the notes of
+    issue #15's stops)."""
+    for pulse in ([20.0], [10.1, 20.4, 6.6, 1.3]):
+        dv = 0.01 * sum(pulse)
+        whole = _vertical_velocity_after_impulse(pulse, acceleration_tau_s=tau, accel_noise_from_window=False)
+        assert abs(whole - dv) < 1e-3, (pulse, whole)
+        windowed = _vertical_velocity_after_impulse(pulse, acceleration_tau_s=tau, accel_noise_from_window=True)
+        print(f"tau {tau}: {pulse} -> {whole:.3f} m/s whole, {windowed:.3f} with the window's noise ({dv:.3f})")
+        assert windowed < 0.9 * dv, (pulse, windowed)
+
+
 def test_the_batch_run_equals_the_online_filter(step_log):
     """solero.fusion.run (one call into Rust) gives what the online object gives, event by event
     (the still detector and its constraints included)."""
