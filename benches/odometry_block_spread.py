@@ -28,7 +28,7 @@ import numpy as np
 
 from solero import evaluate as ev
 from solero import odometry
-from solero.experiments.odometry import RUN_OUT_M
+from solero.experiments.odometry import RUN_OUT_M, _profile_rms
 from solero.sim import Rover, Terrain
 
 HEIGHTS = (0.05, 0.08, 0.116, 0.13, 0.15)
@@ -48,8 +48,9 @@ def block_run(height: float, seed: int) -> dict | None:
     row = {}
     for method in ("3d", "standard"):
         traj = odometry.run(log, method)
+        rms = _profile_rms(traj, log.truth)  # S3.sharp_edges' measure
         _, e = ev.position_errors(traj, log.truth)
-        row[method] = (np.sqrt(np.mean(e[:, 0] ** 2)), np.sqrt(np.mean(e[:, 2] ** 2)), np.linalg.norm(e[-1]))
+        row[method] = (rms["x"], rms["z"], np.linalg.norm(e[-1]))
     return row
 
 

@@ -371,6 +371,13 @@ def _per_wheel_text(rows: dict[str, dict[str, float]], head=lambda r: "") -> str
     return "; ".join(f"{n}{head(r)}: " + ", ".join(f"{w} {r[w]:.1f}°" for w in WHEEL_NAMES) for n, r in rows.items())
 
 
+def _fork_free(log) -> np.ndarray:
+    """Where the fork is off its stops in a simulator log ``(N,)`` (within its travel)."""
+    lo, hi = log.meta["joint_ranges"]["fork"]
+    fork = log.diagnostics.fork_true
+    return (fork > lo + 0.01) & (fork < hi - 0.01)
+
+
 def run_contact_angles(ctx: Context) -> ExperimentResult:
     """The footnote of Sect. 3: 3D-Odometry also computes the wheel-ground contact angles."""
     terrains = {"block 11.6 cm": Terrain.steps([0.116], [0.6], lengths=0.5)}
@@ -390,10 +397,7 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
         _, est, true, valid = drive(terrain, f"{name}, exact sensors", noise=SensorNoise.exact())
         exact[name] = _contact_rms_deg(est, true, valid)
         log, est, true, valid = drive(terrain, name)
-        # where the chassis is within its travel: the fork off its stops
-        lo, hi = log.meta["joint_ranges"]["fork"]
-        fork = log.diagnostics.fork_true
-        free = (fork > lo + 0.01) & (fork < hi - 0.01)
+        free = _fork_free(log)  # where the chassis is within its travel
         holds = kinematics_holds(log) & free
         rows[name] = _contact_rms_deg(est, true, valid)
         motion[name] = _contact_rms_deg(contact_angles_from_true_motion(log), true, valid)
@@ -407,14 +411,12 @@ def run_contact_angles(ctx: Context) -> ExperimentResult:
     for seed in range(ctx.seed + 5, ctx.seed + 5 + (0 if ctx.quick else FULL_3D_OTHER_TERRAINS)):
         terrain = Terrain.hills(seed=seed, amplitude=0.05, wavelength=0.8, size=6.0)
         log, est, true, valid = drive(terrain, f"hills of seed {seed}")
-        lo, hi = log.meta["joint_ranges"]["fork"]
-        fork = log.diagnostics.fork_true
         others.append(
             {
                 "terrain_seed": seed,
                 "rms_deg": _contact_rms_deg(est, true, valid),
                 "rms_deg_from_the_true_motion": _contact_rms_deg(contact_angles_from_true_motion(log), true, valid),
-                "fork_on_a_stop": float(np.mean((fork <= lo + 0.01) | (fork >= hi - 0.01))),
+                "fork_on_a_stop": float(1.0 - _fork_free(log).mean()),
             }
         )
     text_others = "; ".join(
